@@ -1,0 +1,50 @@
+"""Subcommands of the ``susano-ai`` command line, and what they share."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ..config import Config, ConfigError, load_config
+
+
+def add_config_args(parser: argparse.ArgumentParser) -> None:
+    """The options every subcommand takes."""
+    group = parser.add_argument_group("configuration")
+    group.add_argument(
+        "--config",
+        metavar="PATH",
+        action="append",
+        default=[],
+        help="a TOML profile (repeatable; later files override earlier ones), e.g. config/sim.toml",
+    )
+    group.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        dest="overrides",
+        help="override one setting, applied after every file, e.g. --set vision.port=10020",
+    )
+
+
+def config_from_args(args: argparse.Namespace, default_profiles: tuple[str, ...] = ()) -> Config:
+    """Load the configuration named on the command line; on a problem print one line, exit 2."""
+    paths = list(args.config) or list(default_profiles)
+    try:
+        return load_config(paths, args.overrides)
+    except ConfigError as exc:
+        print(f"susano-ai: config error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def subparser(sub: Any, name: str, help_text: str, description: str) -> argparse.ArgumentParser:
+    parser: argparse.ArgumentParser = sub.add_parser(
+        name,
+        help=help_text,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_config_args(parser)
+    return parser

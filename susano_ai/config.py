@@ -1,0 +1,334 @@
+"""One typed, immutable configuration tree, loaded from TOML profiles and validated at start.
+
+Profiles are merged in order (later files override earlier ones), then ``--set KEY=VALUE``
+overrides are applied, then the merged tables are turned into frozen dataclasses. Every problem
+(unknown key, wrong type, value out of range, missing required key) raises :class:`ConfigError`
+with one line naming the key and the file it came from.
+
+Each section is a frozen dataclass in ``susano_ai.settings``; a field's range is declared with
+:func:`settings.rng` in its metadata. Each part of the program receives only its own section.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
+
+from .field import FieldGeometry
+from .settings import (
+    ControlSettings,
+    FieldSettings,
+    GoalSettings,
+    LogSettings,
+    PlannerSettings,
+    RadioSettings,
+    RecordingSettings,
+    RefereeSettings,
+    RobotSettings,
+    SafetySettings,
+    SimSettings,
+    TeamSettings,
+    TickSettings,
+    TrackerSettings,
+    VisionSettings,
+)
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = REPO_ROOT / "config"
+FIELDS_DIR = CONFIG_DIR / "fields"
+DEFAULT_PROFILE = CONFIG_DIR / "default.toml"
+
+
+class ConfigError(ValueError):
+    """A configuration problem, with the key and the file it came from in its message."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole configuration. ``geometry`` is the field profile named by ``field.profile``."""
+
+    team: TeamSettings
+    field: FieldSettings
+    vision: VisionSettings
+    referee: RefereeSettings
+    tracker: TrackerSettings
+    planner: PlannerSettings
+    robot: RobotSettings
+    radio: RadioSettings
+    tick: TickSettings
+    safety: SafetySettings
+    goals: GoalSettings
+    control: ControlSettings
+    recording: RecordingSettings
+    sim: SimSettings
+    log: LogSettings
+    geometry: FieldGeometry
+    sources: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as plain data (for storing in a recording)."""
+        out = _to_plain(self)
+        assert isinstance(out, dict)
+        return out
+
+
+def _to_plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple | list):
+        return [_to_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading and merging
+
+
+def load_config(
+    paths: Sequence[str | Path] = (),
+    overrides: Sequence[str] = (),
+    *,
+    base: Path | None = DEFAULT_PROFILE,
+) -> Config:
+    """Load ``base`` (the defaults profile), then ``paths`` in order, then ``overrides``."""
+    merged: dict[str, Any] = {}
+    origin: dict[str, str] = {}
+    files = ([base] if base is not None else []) + [Path(p) for p in paths]
+    for path in files:
+        _merge(merged, origin, _read_toml(path), str(path), "")
+    for item in overrides:
+        key, value = _parse_override(item)
+        _merge(merged, origin, _nest(key, value), f"--set {item}", "")
+    tables = {f.name for f in dataclasses.fields(Config)} - {"geometry", "sources"}
+    for key in merged:
+        if key not in tables:
+            raise ConfigError(f"{origin.get(key, '?')}: unknown section or key '{key}'")
+    hints = get_type_hints(Config)
+    built: dict[str, Any] = {}
+    for name in sorted(tables):
+        built[name] = _build(hints[name], merged.get(name, {}), name, origin)
+    field_settings: FieldSettings = built["field"]
+    geometry = load_field_profile(field_settings.profile, origin.get("field.profile", "defaults"))
+    return Config(**built, geometry=geometry, sources=tuple(str(p) for p in files))
+
+
+def load_field_profile(name: str, where: str = "field.profile") -> FieldGeometry:
+    """Read ``config/fields/NAME.toml`` (or a path to a TOML file) into a FieldGeometry."""
+    path = Path(name) if name.endswith(".toml") else FIELDS_DIR / f"{name}.toml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in FIELDS_DIR.glob("*.toml")))
+        raise ConfigError(f"{where}: field.profile: no field profile '{name}' (known: {known})")
+    data = _read_toml(path)
+    data.setdefault("name", path.stem)
+    origin = {f"field.{k}": str(path) for k in data}
+    geometry = _build(FieldGeometry, data, "field", origin)
+    assert isinstance(geometry, FieldGeometry)
+    return geometry
+
+
+def field_profile_names() -> list[str]:
+    return sorted(p.stem for p in FIELDS_DIR.glob("*.toml"))
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def _merge(
+    into: dict[str, Any], origin: dict[str, str], new: Mapping[str, Any], src: str, prefix: str
+) -> None:
+    for key, value in new.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            _merge(into[key], origin, value, src, dotted + ".")
+        else:
+            into[key] = value
+        origin[dotted] = src
+        if isinstance(value, dict):
+            _mark(origin, value, src, dotted + ".")
+
+
+def _mark(origin: dict[str, str], table: Mapping[str, Any], src: str, prefix: str) -> None:
+    for key, value in table.items():
+        origin[f"{prefix}{key}"] = src
+        if isinstance(value, dict):
+            _mark(origin, value, src, f"{prefix}{key}.")
+
+
+def _parse_override(item: str) -> tuple[str, Any]:
+    key, sep, raw = item.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise ConfigError(
+            f"--set {item}: expected KEY=VALUE with a dotted key, e.g. vision.port=10020"
+        )
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # a bare word: take it as a string (team.color=blue)
+    return key, value
+
+
+def _nest(key: str, value: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    cur = out
+    parts = key.split(".")
+    for part in parts[:-1]:
+        cur[part] = {}
+        cur = cur[part]
+    cur[parts[-1]] = value
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Building typed values
+
+T = TypeVar("T")
+
+
+def _build(tp: Any, value: Any, key: str, origin: Mapping[str, str]) -> Any:
+    where = origin.get(key, "defaults")
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: {key}: expected a table, got {_show(value)}")
+        return _build_dataclass(tp, value, key, origin)
+    return _convert(tp, value, key, where)
+
+
+def _build_dataclass(cls: Any, table: dict[str, Any], key: str, origin: Mapping[str, str]) -> Any:
+    hints = get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for name in table:
+        if name not in names:
+            sub = f"{key}.{name}"
+            known = ", ".join(sorted(names))
+            raise ConfigError(f"{origin.get(sub, '?')}: unknown key '{sub}' (known: {known})")
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        sub = f"{key}.{f.name}"
+        if f.name in table:
+            val = _build(hints[f.name], table[f.name], sub, origin)
+            _check_range(f, val, sub, origin.get(sub, "defaults"))
+            kwargs[f.name] = val
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            if dataclasses.is_dataclass(hints[f.name]):
+                kwargs[f.name] = _build(hints[f.name], {}, sub, origin)
+            else:
+                raise ConfigError(
+                    f"{origin.get(key, 'config')}: missing key '{sub}' "
+                    f"(set it in a profile or with --set {sub}=...)"
+                )
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as exc:  # cross-field checks in __post_init__
+        raise ConfigError(f"{origin.get(key, 'config')}: {key}: {exc}") from None
+
+
+def _convert(tp: Any, value: Any, key: str, where: str) -> Any:
+    origin_tp = get_origin(tp)
+    if tp is Any:
+        return value
+    if origin_tp is Literal:
+        allowed = get_args(tp)
+        if value not in allowed:
+            options = ", ".join(repr(a) for a in allowed)
+            raise ConfigError(f"{where}: {key}: expected one of {options}, got {_show(value)}")
+        return value
+    if origin_tp in (types.UnionType, typing.Union):
+        args = get_args(tp)
+        if type(None) in args and (value is None or value == ""):
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _convert(arg, value, key, where)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(errors[0] if errors else f"{where}: {key}: bad value {_show(value)}")
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: {key}: expected true or false, got {_show(value)}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: {key}: expected an integer, got {_show(value)}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where}: {key}: expected a number, got {_show(value)}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: {key}: expected a finite number, got {_show(value)}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: {key}: expected a string, got {_show(value)}")
+        return value
+    if tp is Path:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: {key}: expected a path string, got {_show(value)}")
+        return Path(value)
+    if origin_tp is tuple:
+        args = get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{where}: {key}: expected an array, got {_show(value)}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, f"{key}[{i}]", where) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(
+                f"{where}: {key}: expected an array of {len(args)} values, got {len(value)}"
+            )
+        pairs = enumerate(zip(args, value, strict=True))
+        return tuple(_convert(a, v, f"{key}[{i}]", where) for i, (a, v) in pairs)
+    if origin_tp is dict:
+        ktp, vtp = get_args(tp)
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: {key}: expected a table, got {_show(value)}")
+        return {
+            _convert(ktp, k, key, where): _convert(vtp, v, f"{key}.{k}", where)
+            for k, v in value.items()
+        }
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: {key}: expected a table, got {_show(value)}")
+        return _build_dataclass(tp, value, key, {})
+    raise ConfigError(f"{where}: {key}: unsupported setting type {tp!r}")  # a programming error
+
+
+def _check_range(f: dataclasses.Field[Any], value: Any, key: str, where: str) -> None:
+    lo = f.metadata.get("min")
+    hi = f.metadata.get("max")
+    values = value if isinstance(value, tuple) else (value,)
+    for v in values:
+        if not isinstance(v, int | float) or isinstance(v, bool):
+            continue
+        if lo is not None and v < lo:
+            raise ConfigError(f"{where}: {key}: {v} is below the minimum {lo}")
+        if hi is not None and v > hi:
+            raise ConfigError(f"{where}: {key}: {v} is above the maximum {hi}")
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

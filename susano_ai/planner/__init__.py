@@ -1,0 +1,1 @@
+"""The paper's motion planner: DPL obstacle avoidance, speed ramp and turning cap."""

@@ -1,0 +1,1 @@
+"""SSL-Vision: decoding, the multicast receiver, the embedded vision source."""

@@ -1,0 +1,84 @@
+"""Configuration: profiles merge in order, --set applies last, every problem names key and file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from susano_ai.config import CONFIG_DIR, ConfigError, field_profile_names, load_config
+
+SIM = CONFIG_DIR / "sim.toml"
+
+
+def test_sim_profile_loads_everything_on_loopback() -> None:
+    cfg = load_config([SIM])
+    assert cfg.vision.interface == "127.0.0.1"
+    assert cfg.team.color == "blue"
+    assert cfg.geometry.name == "div-a-2026"
+    assert cfg.geometry.penalty_width == 3600.0
+
+
+def test_later_files_and_overrides_win(tmp_path: Path) -> None:
+    extra = tmp_path / "extra.toml"
+    extra.write_text('[vision]\nport = 10020\n[field]\nprofile = "div-a-2019"\n')
+    cfg = load_config([SIM, extra], ["vision.port=10021", "team.color=yellow"])
+    assert cfg.vision.port == 10021
+    assert cfg.team.color == "yellow"
+    assert cfg.geometry.penalty_width == 2400.0
+    assert cfg.vision.interface == "127.0.0.1"  # untouched keys survive the merge
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("vision.port=abc", "--set vision.port=abc: vision.port: expected an integer"),
+        ("vision.port=70000", "vision.port: 70000 is above the maximum 65535"),
+        ("team.color=red", "team.color: expected one of 'blue', 'yellow'"),
+        ("vison.port=1", "unknown section or key 'vison'"),
+        ("vision.prot=1", "unknown key 'vision.prot'"),
+        ("field.profile=div-c", "no field profile 'div-c'"),
+        ("tick.period_ms=inf", "expected a finite number"),
+        ("radio.api_mode=3", "radio.api_mode: 3 is above the maximum 2"),
+        ("novalue", "expected KEY=VALUE"),
+    ],
+)
+def test_bad_overrides_name_the_key(override: str, message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        load_config([SIM], [override])
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_bad_file_names_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[vision]\nport = 'x'\n")
+    with pytest.raises(ConfigError) as info:
+        load_config([SIM, bad])
+    assert str(info.value).startswith(f"{bad}: vision.port: expected an integer")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[vision\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config([broken])
+    with pytest.raises(ConfigError, match="no such config file"):
+        load_config([tmp_path / "missing.toml"])
+
+
+def test_team_is_required() -> None:
+    with pytest.raises(ConfigError, match=r"missing key 'team\.color'"):
+        load_config([])
+
+
+def test_field_profiles_are_data() -> None:
+    assert {"div-a-2026", "div-b-2026", "div-a-2019"} <= set(field_profile_names())
+    b = load_config([SIM], ["field.profile=div-b-2026"]).geometry
+    assert (b.length, b.width, b.penalty_width, b.penalty_depth) == (9000, 6000, 2000, 1000)
+
+
+def test_config_is_frozen_and_plain() -> None:
+    cfg = load_config([SIM])
+    with pytest.raises(AttributeError):
+        cfg.vision.port = 1  # type: ignore[misc]
+    plain = cfg.to_dict()
+    assert plain["vision"]["port"] == 10006
+    assert plain["recording"]["dir"] == "recordings"
