@@ -1,0 +1,81 @@
+"""Goal sources and their precedence; control requests validated before they reach the tick."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from susano_ai.planner.types import Goal
+from susano_ai.service.goals import (
+    ControlCommand,
+    ControlParseError,
+    GoalBook,
+    game_state_key,
+    parse_control,
+)
+from susano_ai.service.rules import rule_state
+
+
+def test_precedence_halt_live_scenario_formation() -> None:
+    book = GoalBook(
+        {"running": ((100.0, 0.0), (200.0, 0.0), (300.0, 0.0)), "stop": ((-1.0, -1.0),)},
+        scenario_targets={2: Goal(5.0, 5.0)},
+        keeper_id=1,
+    )
+    goals = book.goals([1, 2, 3], "NORMAL_START")
+    assert goals[1] == Goal(100.0, 0.0, None, keeper=True)
+    assert goals[2] == Goal(5.0, 5.0)
+    assert goals[3] == Goal(300.0, 0.0)
+    assert set(book.goals([1, 2, 3], "STOP")) == {1, 2}  # one stop spot; robot 3 holds still
+    book.apply(ControlCommand("goto", robot=3, x=7.0, y=8.0, theta=0.5))
+    assert book.goals([1, 2, 3], "STOP")[3] == Goal(7.0, 8.0, 0.5)
+    book.apply(ControlCommand("halt"))
+    assert book.goals([1, 2, 3], "NORMAL_START") == {}
+    book.apply(ControlCommand("resume"))
+    book.apply(ControlCommand("release", robot=3))
+    assert book.goals([1, 2, 3], "NORMAL_START")[3] == Goal(300.0, 0.0)
+
+
+def test_game_state_keys() -> None:
+    assert game_state_key(None) == "running"
+    assert game_state_key("HALT") == "halt"
+    assert game_state_key("PREPARE_KICKOFF_BLUE") == "kickoff"
+    assert game_state_key("INDIRECT_FREE_YELLOW") == "free_kick"
+    assert game_state_key("BALL_PLACEMENT_BLUE") == "stop"
+
+
+def test_rules_cap_speed() -> None:
+    assert rule_state("HALT", 3.0, 1.4).halt
+    assert rule_state("STOP", 3.0, 1.4).limits.speed_cap == 1.4
+    assert rule_state("FORCE_START", 3.0, 1.4).limits.speed_cap == 3.0
+
+
+@pytest.mark.parametrize(
+    ("request_", "reason"),
+    [
+        ([], "JSON object"),
+        ({"cmd": "fly"}, "unknown cmd"),
+        ({"cmd": "goto", "robot": 16, "x": 0, "y": 0}, "robot must be"),
+        ({"cmd": "goto", "robot": True, "x": 0, "y": 0}, "robot must be"),
+        ({"cmd": "goto", "robot": 1, "x": float("nan"), "y": 0}, "x must be"),
+        ({"cmd": "goto", "robot": 1, "x": 0}, "y must be"),
+        ({"cmd": "goto", "robot": 1, "x": 0, "y": 0, "theta": "up"}, "theta must be"),
+    ],
+)
+def test_bad_requests_are_refused_with_a_reason(request_: object, reason: str) -> None:
+    with pytest.raises(ControlParseError, match=reason):
+        parse_control(request_)
+
+
+@given(st.dictionaries(st.sampled_from(["cmd", "robot", "x", "y", "theta"]), st.from_type(object)))
+def test_parse_control_never_lets_garbage_through(obj: dict[str, object]) -> None:
+    try:
+        cmd = parse_control(obj)
+    except ControlParseError:
+        return
+    assert cmd.verb in ("goto", "release", "halt", "resume", "status")
+    if cmd.verb == "goto":
+        assert 0 <= cmd.robot <= 15 and math.isfinite(cmd.x) and math.isfinite(cmd.y)

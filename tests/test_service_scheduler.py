@@ -1,0 +1,61 @@
+"""The tick scheduler on a manual clock: absolute deadlines, skipped (never doubled) late ticks."""
+
+from __future__ import annotations
+
+from susano_ai.clock import ManualClock
+from susano_ai.service.scheduler import ManualWaiter, TickScheduler, TickTiming
+
+PERIOD = 16_000_000
+
+
+async def _run(delays: dict[int, int], ticks: int, work_ns: int = 0) -> list[TickTiming]:
+    clock = ManualClock(1_000_000_000)
+    waiter = ManualWaiter(clock, lambda deadline: delays.get(deadline, 0))
+    sched = TickScheduler(PERIOD, clock, waiter)
+    seen: list[TickTiming] = []
+
+    async def on_tick(t: TickTiming) -> bool:
+        seen.append(t)
+        clock.advance(work_ns)
+        return len(seen) < ticks
+
+    await sched.run(on_tick, start_ns=2_000_000_000)
+    return seen
+
+
+async def test_deadlines_are_absolute_over_a_long_run() -> None:
+    seen = await _run({}, 100_000, work_ns=3_000_000)
+    # 100 000 ticks = 26.7 minutes of match: the last deadline is exactly on the grid.
+    assert seen[-1].deadline_ns == 2_000_000_000 + 99_999 * PERIOD
+    assert all(t.lateness_ns == 0 for t in seen)
+    assert [t.index for t in seen[:3]] == [0, 1, 2]
+
+
+async def test_a_late_tick_is_measured_and_the_grid_does_not_move() -> None:
+    start = 2_000_000_000
+    seen = await _run({start + 5 * PERIOD: 3_000_000}, 10)
+    assert seen[5].lateness_ns == 3_000_000
+    assert seen[6].deadline_ns == start + 6 * PERIOD
+    assert seen[6].lateness_ns == 0
+
+
+async def test_missed_deadlines_are_skipped_never_run_twice() -> None:
+    start = 2_000_000_000
+    clock = ManualClock(1_000_000_000)
+    sched = TickScheduler(PERIOD, clock, ManualWaiter(clock))
+    seen: list[TickTiming] = []
+
+    async def on_tick(t: TickTiming) -> bool:
+        seen.append(t)
+        if t.index == 3:
+            clock.advance(3 * PERIOD + 1_000_000)  # this tick's work took 3.06 periods
+        return len(seen) < 8
+
+    await sched.run(on_tick, start_ns=start)
+    indices = [t.index for t in seen]
+    assert indices[:4] == [0, 1, 2, 3]
+    assert indices[4] == 6  # deadlines 4 and 5 were skipped; 6 runs 1 ms late
+    assert len(indices) == len(set(indices))
+    assert sched.stats.missed == 2
+    assert sched.stats.overruns == 1
+    assert seen[4].lateness_ns == 1_000_000
