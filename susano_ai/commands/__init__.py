@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
-from ..config import Config, ConfigError, load_config
+from ..config import REPO_ROOT, Config, ConfigError, load_config
 
 
 def add_config_args(parser: argparse.ArgumentParser) -> None:
@@ -30,8 +31,12 @@ def add_config_args(parser: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace, default_profiles: tuple[str, ...] = ()) -> Config:
-    """Load the configuration named on the command line; on a problem print one line, exit 2."""
-    paths = list(args.config) or list(default_profiles)
+    """Load the configuration named on the command line; on a problem print one line, exit 2.
+
+    Without ``--config``, ``default_profiles`` are used (relative paths that do not exist from the
+    current folder are looked up in the repository, so ``config/sim.toml`` works from anywhere).
+    """
+    paths = list(args.config) or [_resolve(p) for p in default_profiles]
     try:
         return load_config(paths, args.overrides)
     except ConfigError as exc:
@@ -48,3 +53,10 @@ def subparser(sub: Any, name: str, help_text: str, description: str) -> argparse
     )
     add_config_args(parser)
     return parser
+
+
+def _resolve(path: str) -> str:
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return path
+    return str(REPO_ROOT / p)
