@@ -59,6 +59,8 @@ class VisionSettings:
     queue_size: int = rng(256, 1, 65536)
     # Positions further than this outside the field plus boundary are rejected (mm).
     outside_margin_mm: float = rng(500.0, 0.0, 10000.0)
+    # A camera whose frames go back in time this many times in a row has restarted (accept it).
+    time_reset_frames: int = rng(30, 1, 100000)
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,8 @@ class RefereeSettings:
     group: str = "224.5.23.1"
     port: int = rng(10003, 1, 65535)
     interface: str = "0.0.0.0"
+    # A controller whose packets go back in time this many times in a row has restarted.
+    time_reset_packets: int = rng(10, 1, 100000)
 
 
 @dataclass(frozen=True)
@@ -78,10 +82,16 @@ class TrackerSettings:
     # Standard deviation of vision orientation noise assumed by the filter (rad).
     orientation_noise_rad: float = rng(0.02, 0.0001, 1.0)
     # White-acceleration process noise of the filter (m/s^2).
-    robot_accel_noise: float = rng(6.0, 0.01, 100.0)
+    # 2 m/s^2 keeps the velocity error at 2 mm noise and 60 Hz under 0.1 m/s (measured in
+    # tests/test_tracker.py) while lagging a 3 m/s^2 braking robot by about 0.15 m/s.
+    robot_accel_noise: float = rng(2.0, 0.01, 100.0)
     ball_accel_noise: float = rng(10.0, 0.01, 1000.0)
     # Detections of one robot id further apart than this are not merged (mm).
     merge_distance_mm: float = rng(200.0, 1.0, 2000.0)
+    # White angular-acceleration process noise of the orientation filter (rad/s^2).
+    robot_angular_accel_noise: float = rng(40.0, 0.01, 1000.0)
+    # This many outlying detections in a row restart a filter at the new place.
+    outlier_resets: int = rng(3, 1, 1000)
 
 
 @dataclass(frozen=True)

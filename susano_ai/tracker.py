@@ -1,0 +1,272 @@
+"""The tracked world: camera frames in, ``predict(t_ns) -> WorldState`` out (pure).
+
+One filter per robot (team colour, id) and one for the ball, fed by every camera: a robot in the
+overlap of two cameras is one robot with two measurements. Each filter is a constant-velocity
+Kalman filter, run as independent 2-state (position, velocity) filters per axis in plain floats
+(x, y in mm and the orientation in rad with wrapped innovations); that is exact for a diagonal
+measurement noise and several times faster than numpy for 2x2 matrices. Process noise is a
+piecewise-constant white acceleration (``robot_accel_noise``, ``ball_accel_noise``).
+
+Measurements are stamped with the frame's receive time on the injected clock (``t_recv_ns``), so
+the tracker is correct on the one clock the tick uses; capture times from different cameras are
+not mixed in. Gating: a detection further than ``merge_distance_mm`` + speed x time from a robot's
+prediction is an outlier (a ghost); ``outlier_resets`` outliers in a row restart the filter at
+the new place (a robot that was moved by hand). The ball takes, per camera frame, the detection
+nearest to its prediction. Anything unseen for ``forget_s`` is dropped.
+
+Filters live in SSL-Vision's frame; :meth:`Tracker.predict` normalises the output to the project
+frame (own team by ``team.color``; everything turned by 180 degrees when ``side == "positive"``
+so the own goal is at negative x).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import replace
+
+from .field import FieldGeometry
+from .settings import Side, TeamColor, TeamSettings, TrackerSettings
+from .vision.frames import CameraFrame, DetectedBall, GeometryFrame
+from .world import BallState, RobotState, WorldState
+
+_TWO_PI = 2.0 * math.pi
+# Speeds used to widen the gates with the time since the last measurement (mm/s).
+_ROBOT_GATE_SPEED = 6000.0
+_BALL_GATE_SPEED = 12000.0
+# Initial velocity uncertainty of a new filter (mm/s, rad/s).
+_INIT_SPEED_SD = 3000.0
+_INIT_OMEGA_SD = 10.0
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+class _Axis:
+    """A 1-D constant-velocity Kalman filter: state (p, v), covariance (pp, pv, vv)."""
+
+    __slots__ = ("p", "pp", "pv", "v", "vv")
+
+    def __init__(self, p: float, r: float, v_var: float) -> None:
+        self.p = p
+        self.v = 0.0
+        self.pp = r
+        self.pv = 0.0
+        self.vv = v_var
+
+    def advance(self, dt: float, q: float) -> None:
+        if dt <= 0.0:
+            return
+        dt2 = dt * dt
+        self.p += self.v * dt
+        self.pp += 2.0 * dt * self.pv + dt2 * self.vv + q * dt2 * dt2 * 0.25
+        self.pv += dt * self.vv + q * dt2 * dt * 0.5
+        self.vv += q * dt2
+
+    def correct(self, innovation: float, r: float) -> None:
+        s = self.pp + r
+        k0 = self.pp / s
+        k1 = self.pv / s
+        self.p += k0 * innovation
+        self.v += k1 * innovation
+        self.vv -= k1 * self.pv
+        self.pv *= 1.0 - k0
+        self.pp *= 1.0 - k0
+
+
+class _Track:
+    __slots__ = ("a", "has_angle", "last_seen_ns", "outliers", "t_ns", "x", "y")
+
+    def __init__(self, x: float, y: float, angle: float | None, t_ns: int, r: float, ra: float):
+        self.x = _Axis(x, r, _INIT_SPEED_SD**2)
+        self.y = _Axis(y, r, _INIT_SPEED_SD**2)
+        self.a = _Axis(angle if angle is not None else 0.0, ra, _INIT_OMEGA_SD**2)
+        self.has_angle = angle is not None
+        self.t_ns = t_ns
+        self.last_seen_ns = t_ns
+        self.outliers = 0
+
+    def advance(self, t_ns: int, q: float, qa: float) -> None:
+        dt = (t_ns - self.t_ns) * 1e-9
+        if dt > 0.0:
+            self.x.advance(dt, q)
+            self.y.advance(dt, q)
+            self.a.advance(dt, qa)
+            self.a.p = _wrap(self.a.p)
+            self.t_ns = t_ns
+
+    def distance_to(self, x: float, y: float, t_ns: int) -> float:
+        dt = max(0.0, (t_ns - self.t_ns) * 1e-9)
+        return math.hypot(self.x.p + self.x.v * dt - x, self.y.p + self.y.v * dt - y)
+
+
+def side_from_referee(color: TeamColor, blue_team_on_positive_half: bool) -> Side:
+    """Our side given the game controller's ``blue_team_on_positive_half``."""
+    ours_positive = blue_team_on_positive_half == (color == "blue")
+    return "positive" if ours_positive else "negative"
+
+
+class Tracker:
+    def __init__(self, team: TeamSettings, tracker: TrackerSettings, field: FieldGeometry) -> None:
+        self.team = team
+        self.settings = tracker
+        self.field = field
+        self.counts: Counter[str] = Counter()
+        self._robots: dict[tuple[str, int], _Track] = {}
+        self._ball: _Track | None = None
+        self._r = tracker.position_noise_mm**2
+        self._ra = tracker.orientation_noise_rad**2
+        self._q = (tracker.robot_accel_noise * 1000.0) ** 2
+        self._qa = tracker.robot_angular_accel_noise**2
+        self._qb = (tracker.ball_accel_noise * 1000.0) ** 2
+        self._forget_ns = round(tracker.forget_s * 1e9)
+
+    # -- inputs ----------------------------------------------------------------------------
+
+    def set_side(self, side: Side) -> None:
+        """Which half holds our goal (e.g. after a referee side change)."""
+        if side != self.team.side:
+            self.team = replace(self.team, side=side)
+
+    def update_geometry(self, geometry: GeometryFrame | FieldGeometry) -> None:
+        self.field = geometry.field if isinstance(geometry, GeometryFrame) else geometry
+
+    def update(self, frame: CameraFrame) -> None:
+        t = frame.t_recv_ns
+        self._forget(t)
+        for color, robots in (("yellow", frame.yellow), ("blue", frame.blue)):
+            for robot in robots:
+                self._update_robot((color, robot.id), robot.x, robot.y, robot.orientation, t)
+        if frame.balls:
+            self._update_ball(frame.balls, t)
+
+    def _update_robot(
+        self, key: tuple[str, int], x: float, y: float, angle: float | None, t: int
+    ) -> None:
+        track = self._robots.get(key)
+        if track is None:
+            self._robots[key] = _Track(x, y, angle, t, self._r, self._ra)
+            return
+        gate = self.settings.merge_distance_mm + _ROBOT_GATE_SPEED * max(
+            0.0, (t - track.last_seen_ns) * 1e-9
+        )
+        if track.distance_to(x, y, t) > gate:
+            track.outliers += 1
+            self.counts["robot_outlier"] += 1
+            if track.outliers >= self.settings.outlier_resets:
+                self._robots[key] = _Track(x, y, angle, t, self._r, self._ra)
+                self.counts["robot_reset"] += 1
+            return
+        self._correct(track, x, y, angle, t, self._q, self._qa)
+
+    def _correct(
+        self,
+        track: _Track,
+        x: float,
+        y: float,
+        angle: float | None,
+        t: int,
+        q: float,
+        qa: float,
+    ) -> None:
+        track.advance(t, q, qa)
+        track.x.correct(x - track.x.p, self._r)
+        track.y.correct(y - track.y.p, self._r)
+        if angle is not None:
+            if track.has_angle:
+                track.a.correct(_wrap(angle - track.a.p), self._ra)
+                track.a.p = _wrap(track.a.p)
+            else:
+                track.a = _Axis(angle, self._ra, _INIT_OMEGA_SD**2)
+                track.has_angle = True
+        track.outliers = 0
+        track.last_seen_ns = max(track.last_seen_ns, t)
+
+    def _update_ball(self, balls: tuple[DetectedBall, ...], t: int) -> None:
+        track = self._ball
+        if track is None:
+            best = max(balls, key=lambda b: b.confidence)
+            self._ball = _Track(best.x, best.y, None, t, self._r, self._ra)
+            return
+        nearest = min(balls, key=lambda b: track.distance_to(b.x, b.y, t))
+        gate = self.settings.merge_distance_mm + _BALL_GATE_SPEED * max(
+            0.0, (t - track.last_seen_ns) * 1e-9
+        )
+        if track.distance_to(nearest.x, nearest.y, t) > gate:
+            track.outliers += 1
+            self.counts["ball_outlier"] += 1
+            if track.outliers >= self.settings.outlier_resets:
+                best = max(balls, key=lambda b: b.confidence)
+                self._ball = _Track(best.x, best.y, None, t, self._r, self._ra)
+                self.counts["ball_reset"] += 1
+            return
+        self._correct(track, nearest.x, nearest.y, None, t, self._qb, 0.0)
+
+    def _forget(self, t: int) -> None:
+        limit = t - self._forget_ns
+        stale = [key for key, track in self._robots.items() if track.last_seen_ns < limit]
+        for key in stale:
+            del self._robots[key]
+        if self._ball is not None and self._ball.last_seen_ns < limit:
+            self._ball = None
+
+    # -- output ----------------------------------------------------------------------------
+
+    def predict(self, t_ns: int) -> WorldState:
+        """The world extrapolated to ``t_ns`` in the project frame."""
+        limit = t_ns - self._forget_ns
+        flip = self.team.side == "positive"
+        own_color = self.team.color
+        own: list[RobotState] = []
+        opponents: list[RobotState] = []
+        for (color, rid), track in self._robots.items():
+            if track.last_seen_ns < limit:
+                continue
+            state = self._robot_state(rid, track, t_ns, flip)
+            (own if color == own_color else opponents).append(state)
+        own.sort(key=lambda r: r.id)
+        opponents.sort(key=lambda r: r.id)
+        ball = None
+        if self._ball is not None and self._ball.last_seen_ns >= limit:
+            ball = self._ball_state(self._ball, t_ns, flip)
+        return WorldState(
+            t_ns=t_ns, own=tuple(own), opponents=tuple(opponents), ball=ball, field=self.field
+        )
+
+    @staticmethod
+    def _robot_state(rid: int, track: _Track, t_ns: int, flip: bool) -> RobotState:
+        dt = (t_ns - track.t_ns) * 1e-9
+        x = track.x.p + track.x.v * dt
+        y = track.y.p + track.y.v * dt
+        vx = track.x.v * 1e-3
+        vy = track.y.v * 1e-3
+        omega = track.a.v if track.has_angle else 0.0
+        theta = track.a.p + omega * dt if track.has_angle else 0.0
+        if flip:
+            x, y, vx, vy, theta = -x, -y, -vx, -vy, theta + math.pi
+        return RobotState(
+            id=rid,
+            x=x,
+            y=y,
+            theta=_wrap(theta),
+            vx=vx,
+            vy=vy,
+            omega=omega,
+            last_seen_ns=track.last_seen_ns,
+        )
+
+    @staticmethod
+    def _ball_state(track: _Track, t_ns: int, flip: bool) -> BallState:
+        dt = (t_ns - track.t_ns) * 1e-9
+        x = track.x.p + track.x.v * dt
+        y = track.y.p + track.y.v * dt
+        vx = track.x.v * 1e-3
+        vy = track.y.v * 1e-3
+        if flip:
+            x, y, vx, vy = -x, -y, -vx, -vy
+        return BallState(x=x, y=y, vx=vx, vy=vy, last_seen_ns=track.last_seen_ns)
+
+    def tracked(self) -> int:
+        """How many robots have a filter (seen within ``forget_s`` of the last frame)."""
+        return len(self._robots)
