@@ -266,7 +266,10 @@ class RecordingReader:
                 elif isinstance(rec, Attachment):
                     self.report.attachments[rec.name] = bytes(rec.data)
                 elif isinstance(rec, Footer):
-                    self.report.complete = True
+                    if fh.read(len(MAGIC)) == MAGIC:
+                        self.report.complete = True
+                    else:
+                        self.report.error = "footer without the closing magic"
                     return
 
     def _parse(self, opcode: int, body: bytes) -> list[Any]:

@@ -261,9 +261,9 @@ def proto_to_tick(m: pb.TickRecord) -> TickRecord:
         world=_world(m.world) if m.HasField("world") else None,
         decisions=tuple(_decision(d) for d in m.decisions),
         radio_frames=tuple(bytes(f) for f in m.radio_frames),
-        link=LinkStatus(m.link.backend, m.link.state, dict(m.link.counters)),
-        stage_ns=dict(m.stage_ns),
-        counts=dict(m.counts),
+        link=LinkStatus(m.link.backend, m.link.state, dict(sorted(m.link.counters.items()))),
+        stage_ns=dict(sorted(m.stage_ns.items())),
+        counts=dict(sorted(m.counts.items())),
         errors=tuple(m.errors),
     )
 

@@ -100,6 +100,8 @@ class TickRecorder(Protocol):
 
     def start(self) -> None: ...
 
+    def request_flush(self) -> bool: ...
+
     def record_tick(self, rec: TickRecord) -> bool: ...
 
     def record_datagram(
@@ -120,6 +122,9 @@ class NullRecorder:
     def start(self) -> None:
         return None
 
+    def request_flush(self) -> bool:
+        return False
+
     def record_tick(self, rec: TickRecord) -> bool:
         return False
 
@@ -134,6 +139,7 @@ class NullRecorder:
 
 
 _STOP = object()
+_FLUSH = object()
 
 
 class _Channels:
@@ -264,6 +270,17 @@ class Recorder:
             return False
         return True
 
+    def request_flush(self) -> bool:
+        """Ask the writer thread to end the current chunk and fsync now (e.g. at a game event).
+        Never blocks; False when the queue is full or the recorder is closed."""
+        if self._closed:
+            return False
+        try:
+            self._queue.put_nowait(_FLUSH)
+        except queue.Full:
+            return False
+        return True
+
     def close(self, timeout_s: float = 30.0) -> None:
         """Write everything queued, finish the file (summary and indexes), close it. Idempotent.
 
@@ -349,6 +366,10 @@ class Recorder:
                 item = None
             if item is _STOP:
                 break
+            if item is _FLUSH:
+                self._flush()
+                deadline = None
+                continue
             if item is not None and self._write_item(item) and deadline is None:
                 deadline = time.monotonic() + flush_s
             if deadline is not None and time.monotonic() >= deadline:
