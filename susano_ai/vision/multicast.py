@@ -118,6 +118,7 @@ class DatagramReceiver:
         self._queue: deque[Datagram] = deque()
         self._size = queue_size
         self._ready = asyncio.Event()
+        self._arrived = asyncio.Event()
         self._transport: asyncio.DatagramTransport | None = None
         self.received = 0
         self.dropped = 0
@@ -158,6 +159,7 @@ class DatagramReceiver:
             self.dropped += 1
         self._queue.append((self._clock.now_ns(), data))
         self._ready.set()
+        self._arrived.set()
 
     async def get(self) -> Datagram:
         """The oldest queued datagram, waiting for one if the queue is empty."""
@@ -165,6 +167,12 @@ class DatagramReceiver:
             self._ready.clear()
             await self._ready.wait()
         return self._queue.popleft()
+
+    async def wait_received(self, count: int) -> None:
+        """Wait until ``received`` (datagrams since opening, dropped ones included) >= count."""
+        while self.received < count:
+            self._arrived.clear()
+            await self._arrived.wait()
 
     def get_nowait(self) -> Datagram | None:
         return self._queue.popleft() if self._queue else None
