@@ -1,0 +1,67 @@
+"""``susano-ai plot``: PNGs from finished and torn recordings, clear errors for bad input."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from susano_ai.cli import main
+from susano_ai.commands.plot import collect, lateness_summary
+from susano_ai.recording.writer import Recorder
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_recording import make_tick, rec_settings, write_recording
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _pngs(out: Path, stem: str) -> list[Path]:
+    return [out / f"{stem}-{kind}.png" for kind in ("field", "speed", "lateness")]
+
+
+def test_plot_writes_three_pngs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "run.mcap"
+    write_recording(path, 80, chunk_every=20)
+    out = tmp_path / "plots"
+    assert main(["plot", str(path), "--out", str(out), "--dpi", "40"]) == 0
+    for png in _pngs(out, "run"):
+        assert png.read_bytes()[:8] == PNG and png.stat().st_size > 2000
+    text = capsys.readouterr().out
+    assert "finished; 80 ticks" in text and "lateness p50 1 us" in text
+
+
+def test_plot_reads_a_torn_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "full.mcap"
+    write_recording(path, 80, chunk_every=20)
+    data = path.read_bytes()
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(data[: len(data) * 3 // 4])
+    assert main(["plot", str(torn), "--dpi", "40"]) == 0  # default: beside the recording
+    assert all(p.is_file() for p in _pngs(tmp_path, "torn"))
+    assert "unfinished" in capsys.readouterr().out
+
+
+def test_plot_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plot", str(tmp_path / "missing.mcap")]) == 2
+    assert "cannot open" in capsys.readouterr().err
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not mcap at all")
+    assert main(["plot", str(junk)]) == 2
+    empty = tmp_path / "empty.mcap"
+    rec = Recorder(empty, rec_settings(tmp_path))
+    rec.start()
+    rec.close()
+    assert main(["plot", str(empty)]) == 1
+    assert "no ticks" in capsys.readouterr().err
+
+
+def test_collect_gathers_series_per_robot() -> None:
+    data = collect(make_tick(i) for i in range(10))
+    assert data.ticks == 10 and sorted(data.own) == list(range(6))
+    assert len(data.own[0].x) == 10 and data.own[0].x[1] - data.own[0].x[0] == 10.0
+    assert len(data.decisions[0].ttp) == 10 and data.decisions[1].ttp == []  # NaN TTPs skipped
+    assert data.decisions[0].targets == [(3000.0, -2000.0)]
+    assert lateness_summary(data.lateness_us) == {"p50": 1.0, "p99": 1.0, "max": 1.0}
+    assert lateness_summary([]) == {"p50": 0.0, "p99": 0.0, "max": 0.0}
