@@ -1,0 +1,103 @@
+"""``susano-ai bench vision``: the cost of decoding and tracking one camera packet.
+
+Replays the grSim capture (tests/data/grsim-divA-static-5s.log, 1,177 packets from four cameras,
+22 robots) through a fresh VisionDecoder and Tracker, timing ``decode`` + ``Tracker.update`` per
+packet and ``Tracker.predict`` per packet, and reports medians and 99th percentiles in µs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+from ..config import CONFIG_DIR, REPO_ROOT, load_config
+from ..logfile import TYPE_VISION_2014, LogReader
+from ..tracker import Tracker
+from ..vision.codec import VisionDecoder
+from ..vision.frames import CameraFrame
+
+CAPTURE = REPO_ROOT / "tests" / "data" / "grsim-divA-static-5s.log"
+
+
+def _percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    index = min(len(ordered) - 1, max(0, round(q * (len(ordered) - 1))))
+    return ordered[index]
+
+
+def run_vision_bench(path: str | Path | None = None, repeat: int = 5) -> dict[str, Any]:
+    """Time decode+track and predict per camera packet over ``repeat`` passes of the capture."""
+    cfg = load_config([CONFIG_DIR / "sim.toml"])
+    reader = LogReader(path or CAPTURE)
+    packets = [(r.t_ns, r.payload) for r in reader if r.type == TYPE_VISION_2014]
+    if not packets:
+        raise ValueError(f"{reader.path}: no vision packets")
+    track_us: list[float] = []
+    predict_us: list[float] = []
+    timer = time.perf_counter_ns
+    rejected = 0
+    for _ in range(max(1, repeat)):
+        decoder = VisionDecoder(cfg.geometry)
+        tracker = Tracker(cfg.team, cfg.tracker, cfg.geometry)
+        for t_ns, payload in packets:
+            start = timer()
+            for frame in decoder.decode(payload, t_ns):
+                if isinstance(frame, CameraFrame):
+                    tracker.update(frame)
+                else:
+                    tracker.update_geometry(frame)
+            middle = timer()
+            tracker.predict(t_ns)
+            end = timer()
+            track_us.append((middle - start) / 1000.0)
+            predict_us.append((end - middle) / 1000.0)
+        rejected += sum(decoder.rejections.values())
+    return {
+        "bench": "vision",
+        "file": str(reader.path),
+        "packets": len(packets),
+        "passes": max(1, repeat),
+        "rejected": rejected,
+        "decode_track_us": {
+            "median": round(statistics.median(track_us), 2),
+            "p99": round(_percentile(track_us, 0.99), 2),
+            "max": round(max(track_us), 2),
+        },
+        "predict_us": {
+            "median": round(statistics.median(predict_us), 2),
+            "p99": round(_percentile(predict_us, 0.99), 2),
+        },
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--file", default=None, metavar="PATH", help="an SSL log file (default: the grSim capture)"
+    )
+    parser.add_argument(
+        "--repeat", type=int, default=5, metavar="N", help="passes over the file (5)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        result = run_vision_bench(args.file, args.repeat)
+    except (OSError, ValueError) as exc:  # LogFileError is a ValueError
+        print(f"susano-ai bench vision: {exc}")
+        return 1
+    if getattr(args, "json", False):
+        print(json.dumps(result))
+        return 0
+    dt, pr = result["decode_track_us"], result["predict_us"]
+    print(
+        f"vision: {result['packets']} packets x {result['passes']} passes, "
+        f"{result['rejected']} rejected\n"
+        f"  decode + track per camera packet: median {dt['median']} µs, p99 {dt['p99']} µs\n"
+        f"  predict (22 robots + ball):       median {pr['median']} µs, p99 {pr['p99']} µs"
+    )
+    return 0
