@@ -6,6 +6,9 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from susano_ai.config import load_config
 from susano_ai.logfile import iter_log
 from susano_ai.tracker import Tracker, side_from_referee
@@ -176,3 +179,43 @@ def test_the_ball_takes_the_detection_nearest_its_prediction() -> None:
         t += PERIOD_NS
     ball = tracker.predict(t - PERIOD_NS).ball
     assert ball is not None and abs(ball.x - 290.0) < 5.0 and abs(ball.vx - 0.6) < 0.05
+
+
+coordinate = st.floats(-6500.0, 6500.0)
+detection = st.tuples(st.integers(0, 15), coordinate, coordinate, st.none() | st.floats(-4.0, 4.0))
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(0, 200_000_000),  # time step, 0 included (two cameras at once)
+            st.lists(detection, max_size=5, unique_by=lambda d: d[0]),
+            st.lists(st.tuples(coordinate, coordinate), max_size=3),
+        ),
+        min_size=1,
+        max_size=30,
+    ),
+    st.sampled_from(["negative", "positive"]),
+)
+def test_any_valid_frames_give_a_finite_world(
+    steps: list[
+        tuple[int, list[tuple[int, float, float, float | None]], list[tuple[float, float]]]
+    ],
+    side: str,
+) -> None:
+    tracker = make_tracker(side)
+    t = 0
+    for dt, robots, balls in steps:
+        t += dt
+        blue = tuple(DetectedRobot(i, x, y, o, 1.0) for i, x, y, o in robots)
+        tracker.update(frame_at(t, blue, tuple(DetectedBall(x, y, 1.0) for x, y in balls)))
+        for when in (t, t + 16_000_000):
+            world = tracker.predict(when)
+            assert len(world.own) <= 16 and world.opponents == ()
+            for r in world.own:
+                values = (r.x, r.y, r.theta, r.vx, r.vy, r.omega)
+                assert all(math.isfinite(v) for v in values)
+                assert -math.pi <= r.theta < math.pi
+            if world.ball is not None:
+                assert all(math.isfinite(v) for v in (world.ball.x, world.ball.y, world.ball.vx))

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
+import os
+import pty
 import signal
 import subprocess
 import sys
@@ -142,3 +145,39 @@ def test_a_bad_interface_is_a_clear_error() -> None:
     )
     assert done.returncode == 1
     assert "cannot join the group" in done.stderr and "Traceback" not in done.stderr
+
+
+async def test_on_a_terminal_the_table_is_redrawn_in_place() -> None:
+    main_fd, child_fd = pty.openpty()
+    proc = await asyncio.create_subprocess_exec(
+        *world_cmd("--duration", "1", "--rate", "10"),
+        cwd=REPO,
+        stdout=child_fd,
+        stderr=asyncio.subprocess.PIPE,
+    )
+    os.close(child_fd)
+    output = bytearray()
+    loop = asyncio.get_running_loop()
+
+    def readable() -> None:  # drain the terminal while the child writes, so it never blocks
+        try:
+            output.extend(os.read(main_fd, 65536))
+        except OSError:  # EIO once the child has closed the terminal
+            loop.remove_reader(main_fd)
+
+    loop.add_reader(main_fd, readable)
+    try:
+        _, err = await asyncio.wait_for(proc.communicate(), TIMEOUT)
+        assert proc.returncode == 0, err
+        with contextlib.suppress(OSError):
+            while chunk := os.read(main_fd, 65536):  # what is left after the exit
+                output.extend(chunk)
+    finally:
+        loop.remove_reader(main_fd)
+        os.close(main_fd)
+        if proc.returncode is None:
+            proc.kill()
+            await proc.wait()
+    text = output.decode(errors="replace")
+    assert text.count("\x1b[H\x1b[J") >= 3
+    assert "team  id" in text and "own " in text and "opp " in text
