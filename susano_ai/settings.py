@@ -118,22 +118,79 @@ class PlannerSettings:
     max_angular: float = rng(6.0, 0.0, 50.0)
     # Keep-out margin around the robot's own defense area when it is not the keeper (mm).
     penalty_margin: float = rng(100.0, 0.0, 1000.0)
+    # Additions to the paper (docs/planner.md says why):
+    # Final approach: below the Eq. 6 curve the cap is final_gain * D (1/s, D in m), at most
+    # final_speed, instead of creeping at SP_min; settled when within settle_distance and under
+    # settle_speed; a settled robot moves again when pushed further than settle_release (mm).
+    final_gain: float = rng(4.0, 0.0, 100.0)
+    final_speed: float = rng(0.25, 0.0, 3.0)
+    settle_speed: float = rng(0.05, 0.0, 1.0)
+    settle_release: float = rng(40.0, 0.0, 1000.0)
+    # The held avoidance side changes only when the other side is cheaper by this angle (rad).
+    side_hysteresis: float = rng(0.35, 0.0, 3.2)
+    # The Eq. 18 cap is never below this (m/s), so a sharp turn slows the robot, never stalls it.
+    turning_cap_floor: float = rng(0.3, 0.0, 3.0)
+    # A target closer than this to an obstacle centre is moved out to this distance (mm).
+    target_clearance: float = rng(200.0, 0.0, 1000.0)
 
 
 @dataclass(frozen=True)
 class RobotSettings:
-    """The paper's robot (section 2.1): kinematics, compensation and motor model constants."""
+    """The paper's robot (section 2.1): kinematics, compensation and motor model constants.
+
+    Axes: x forward, y left, angles CCW from the forward axis. Wheel i sits at
+    ``wheel_angles_deg[i]`` and rolls along (-sin, cos) of that angle (see susano_ai.robot.kinematics).
+    """
 
     wheel_angles_deg: tuple[float, float, float, float] = (40.0, 140.0, 220.0, 320.0)
     wheel_radius_mm: float = rng(25.0, 1.0, 200.0)
     # Distance from the robot centre to each wheel contact point (mm).
     wheel_distance_mm: float = rng(78.0, 1.0, 300.0)
-    # Hardware limits of the robot (distinct from the planner's limits).
+    # Hardware limits of the robot (distinct from the planner's limits). The firmware clamps the
+    # commanded body speed to max_speed / max_angular and ramps its setpoint at max_accel /
+    # max_angular_accel (0 disables the ramp).
     max_speed: float = rng(3.0, 0.0, 10.0)
     max_accel: float = rng(3.0, 0.0, 50.0)
+    max_angular: float = rng(10.0, 0.0, 100.0)
+    max_angular_accel: float = rng(40.0, 0.0, 1000.0)
+    # Deceleration of a brake (watchdog, stop flag), m/s^2; just under the forward traction limit
+    # of the default field (0.64 * 6 m/s^2), so the wheels do not skid. 0 brakes at once.
+    brake_decel: float = rng(3.5, 0.0, 100.0)
     # Eq. 2 compensation V' = (c0*theta_deg + c1 + c2) * V; off by default for simulated robots.
     compensation: bool = False
     compensation_coeffs: tuple[float, float, float] = (1e-5, 3.05e-3, 0.976)
+    # Body: the paper's 2.5 kg; yaw inertia of a 90 mm disc, 0.5 * m * r^2 (kg m^2).
+    mass_kg: float = rng(2.5, 0.1, 50.0)
+    inertia_kgm2: float = rng(0.0101, 1e-5, 10.0)
+    # Battery (Vcc of Eq. 5, V).
+    battery_v: float = rng(11.1, 1.0, 60.0)
+    # Motor: maxon EC 45 flat, 50 W, part 651607 (18 V winding), maxon catalogue data sheet:
+    # terminal resistance 0.447 ohm phase to phase, torque constant 29.5 mNm/A, speed constant
+    # 324 rpm/V, rotor inertia 135 g cm^2, no-load current 277 mA at 5740 rpm (friction torque
+    # Km * I0 = 8.2 mNm there, split here into Coulomb + viscous parts).
+    motor_r_ohm: float = rng(0.447, 0.001, 100.0)
+    motor_km_nm_per_a: float = rng(0.0295, 1e-5, 10.0)
+    motor_kn_rpm_per_v: float = rng(324.0, 1.0, 100000.0)
+    rotor_inertia_gcm2: float = rng(135.0, 0.0, 100000.0)
+    motor_friction_nm: float = rng(0.004, 0.0, 1.0)
+    motor_viscous_nms: float = rng(7e-6, 0.0, 1.0)
+    # One omni wheel (50 mm, about 30 g) about its axle (kg m^2).
+    wheel_inertia_kgm2: float = rng(1e-5, 0.0, 1.0)
+    # Reduction gear 35:80 (motor pinion : wheel gear teeth): the wheel turns 35/80 of the motor.
+    gear_motor_teeth: int = rng(35, 1, 1000)
+    gear_wheel_teeth: int = rng(80, 1, 1000)
+    # Magnetic rotary encoder on the motor shaft (pulses per motor turn).
+    encoder_ppr: int = rng(1440, 1, 1000000)
+    # The motor drivers' PI interval (Eqs. 3-5, ms) and gains: kp in N m per rad/s of motor speed
+    # error change, ki in N m per rad/s of error per interval (tuned in the simulator; the paper
+    # settled its gains experimentally and does not print them).
+    control_period_ms: float = rng(20.0, 1.0, 100.0)
+    # Acceleration feedforward added to the PI torque while the setpoint ramps, in units of a
+    # quarter of the body's mass per motor; through the 40-degree wheel angles each wheel sees
+    # m / (4 sin^2) forward and m / (4 cos^2) sideways, about twice that on average. 0: off.
+    feedforward: float = rng(2.0, 0.0, 10.0)
+    kp: float = rng(0.005, 0.0, 10.0)
+    ki: float = rng(0.001, 0.0, 10.0)
 
 
 RadioBackend = Literal["xbee", "sim", "grsim", "none"]
@@ -157,6 +214,14 @@ class RadioSettings:
     grsim_port: int = rng(20011, 1, 65535)
     reopen_min_s: float = rng(0.05, 0.001, 10.0)
     reopen_max_s: float = rng(1.0, 0.001, 60.0)
+    # Ask the module for a TX status frame (0x89) per transmit (frame id != 0), counted as
+    # tx_ok / tx_no_ack / tx_cca_failure / tx_other in the link status.
+    tx_status: bool = True
+    # How long the AT identity queries at open may take before the port is given up (s).
+    at_timeout_s: float = rng(0.5, 0.01, 10.0)
+    # Simulator links: the kick angle of a chip (degrees) and the dribbler speed at 1.0 (rpm).
+    chip_angle_deg: float = rng(45.0, 0.0, 90.0)
+    dribbler_max_rpm: float = rng(1000.0, 0.0, 100000.0)
 
 
 @dataclass(frozen=True)
@@ -209,7 +274,7 @@ class RecordingSettings:
 
 @dataclass(frozen=True)
 class SimSettings:
-    """The embedded simulator (``susano-ai simulator``)."""
+    """The embedded simulator (``susano-ai simulator``). Ports of 0 bind an ephemeral port."""
 
     physics_dt_ms: float = rng(1.0, 0.05, 10.0)
     vision_group: str = "224.5.23.2"
@@ -220,19 +285,39 @@ class SimSettings:
     camera_overlap_mm: float = rng(400.0, 0.0, 3000.0)
     noise_mm: float = rng(2.0, 0.0, 100.0)
     noise_rad: float = rng(0.01, 0.0, 1.0)
+    # Vision packets are sent this long after their capture time (ms).
     latency_ms: float = rng(10.0, 0.0, 1000.0)
+    # Probability that one camera packet is lost.
     loss: float = rng(0.0, 0.0, 1.0)
     geometry_period_s: float = rng(1.0, 0.05, 60.0)
     seed: int = 0
-    # Traction limit of the wheels (m/s^2); lower for a slippery field profile.
+    # Traction limit of the wheels (m/s^2): the body's linear acceleration never exceeds it, and
+    # each wheel transmits at most mass * friction_accel / 4 along its rolling direction.
+    # A carpet gives about 6; config/sim-slippery.toml lowers it.
     friction_accel: float = rng(6.0, 0.1, 100.0)
+    # Slip speed at which a wheel's traction force saturates (regularised Coulomb friction, m/s).
+    slip_speed: float = rng(0.05, 0.001, 10.0)
     watchdog_ms: float = rng(100.0, 1.0, 10000.0)
     speed: float = rng(1.0, 0.01, 100.0)
     # Where the simulator writes the path of its emulated XBee's pseudo-terminal.
     xbee_port_file: str = "recordings/sim-xbee-port"
-    control_port: int = rng(10300, 1, 65535)
-    blue_port: int = rng(10301, 1, 65535)
-    yellow_port: int = rng(10302, 1, 65535)
+    # Address the simulation-protocol UDP ports bind to.
+    host: str = "127.0.0.1"
+    control_port: int = rng(10300, 0, 65535)
+    blue_port: int = rng(10301, 0, 65535)
+    yellow_port: int = rng(10302, 0, 65535)
+    # A robot driven through the simulation protocol stops after this long without a command (ms).
+    protocol_timeout_ms: float = rng(1000.0, 1.0, 60000.0)
+    # Acceleration limit of robots driven kinematically (sim protocol, m/s^2 and rad/s^2).
+    kinematic_accel: float = rng(3.0, 0.1, 100.0)
+    kinematic_angular_accel: float = rng(30.0, 0.1, 1000.0)
+    # Robots per team placed when no scenario is given.
+    robots_per_team: int = rng(6, 0, 11)
+    # Ball: rolling deceleration (m/s^2) and restitution of its bounces off robots and walls.
+    ball_decel: float = rng(0.35, 0.0, 50.0)
+    ball_restitution: float = rng(0.5, 0.0, 1.0)
+    # Ground-truth poses written to the --truth file at this rate (Hz; 0: contacts only).
+    truth_hz: float = rng(50.0, 0.0, 1000.0)
 
 
 @dataclass(frozen=True)
