@@ -139,7 +139,7 @@ class RobotSettings:
     """The paper's robot (section 2.1): kinematics, compensation and motor model constants.
 
     Axes: x forward, y left, angles CCW from the forward axis. Wheel i sits at
-    ``wheel_angles_deg[i]`` and rolls along (-sin, cos) of that angle (see susano_ai.robot.kinematics).
+    ``wheel_angles_deg[i]`` and rolls along (-sin, cos) of that angle (susano_ai.robot.kinematics).
     """
 
     wheel_angles_deg: tuple[float, float, float, float] = (40.0, 140.0, 220.0, 320.0)
