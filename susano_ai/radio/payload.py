@@ -126,12 +126,12 @@ def _encode_robot(command: RobotCommand) -> bytes:
     first = command.id
     if command.stop:
         first |= FLAG_STOP
-    if command.chip > 0.0:
+    # A chip wins over a straight kick when its quantised speed is above zero.
+    kick = max(_quantise(command.chip, 1.0 / KICK_UNIT, KICK_LIMIT), 0)
+    if kick > 0:
         first |= FLAG_CHIP
-        kick = _quantise(command.chip, 1.0 / KICK_UNIT, KICK_LIMIT)
     else:
-        kick = _quantise(command.kick, 1.0 / KICK_UNIT, KICK_LIMIT)
-    kick = max(kick, 0)
+        kick = max(_quantise(command.kick, 1.0 / KICK_UNIT, KICK_LIMIT), 0)
     level = _quantise(min(max(command.dribbler, 0.0), 1.0), DRIBBLER_LEVELS, DRIBBLER_LEVELS)
     first |= level << DRIBBLER_SHIFT
     return _ROBOT.pack(
