@@ -110,17 +110,35 @@ def load_config(
     for item in overrides:
         key, value = _parse_override(item)
         _merge(merged, origin, _nest(key, value), f"--set {item}", "")
+    built = _build_sections(merged, origin)
+    field_settings: FieldSettings = built["field"]
+    geometry = load_field_profile(field_settings.profile, origin.get("field.profile", "defaults"))
+    return Config(**built, geometry=geometry, sources=tuple(str(p) for p in files))
+
+
+def config_from_dict(data: Mapping[str, Any], source: str = "recording") -> Config:
+    """Rebuild a Config from :meth:`Config.to_dict` output (e.g. the copy stored in a recording),
+    validated like a file; the field geometry comes from the data, not from config/fields/."""
+    tables = dict(data)
+    geometry_data = tables.pop("geometry", None)
+    sources = tables.pop("sources", [])
+    origin = {key: source for key in tables}
+    built = _build_sections(tables, origin)
+    if not isinstance(geometry_data, dict):
+        raise ConfigError(f"{source}: the stored configuration has no field geometry")
+    geometry = _build(FieldGeometry, geometry_data, "geometry", {"geometry": source})
+    return Config(**built, geometry=geometry, sources=tuple(str(s) for s in sources))
+
+
+def _build_sections(merged: Mapping[str, Any], origin: Mapping[str, str]) -> dict[str, Any]:
     tables = {f.name for f in dataclasses.fields(Config)} - {"geometry", "sources"}
     for key in merged:
         if key not in tables:
             raise ConfigError(f"{origin.get(key, '?')}: unknown section or key '{key}'")
     hints = get_type_hints(Config)
-    built: dict[str, Any] = {}
-    for name in sorted(tables):
-        built[name] = _build(hints[name], merged.get(name, {}), name, origin)
-    field_settings: FieldSettings = built["field"]
-    geometry = load_field_profile(field_settings.profile, origin.get("field.profile", "defaults"))
-    return Config(**built, geometry=geometry, sources=tuple(str(p) for p in files))
+    return {
+        name: _build(hints[name], merged.get(name, {}), name, origin) for name in sorted(tables)
+    }
 
 
 def load_field_profile(name: str, where: str = "field.profile") -> FieldGeometry:

@@ -82,3 +82,13 @@ def test_config_is_frozen_and_plain() -> None:
     plain = cfg.to_dict()
     assert plain["vision"]["port"] == 10006
     assert plain["recording"]["dir"] == "recordings"
+
+
+def test_config_round_trips_through_plain_data() -> None:
+    from susano_ai.config import config_from_dict
+
+    cfg = load_config([SIM], ["vision.port=10020", "field.profile=div-b-2026"])
+    again = config_from_dict(cfg.to_dict())
+    assert again == cfg
+    with pytest.raises(ConfigError, match="no field geometry"):
+        config_from_dict({k: v for k, v in cfg.to_dict().items() if k != "geometry"})
