@@ -639,3 +639,12 @@ def test_golden_recording_still_reads() -> None:
         b"vision%d" % i for i in range(5)
     ]
     assert read_config(GOLDEN) == {"golden": 1}
+
+
+def test_recording_bench_runs_end_to_end() -> None:
+    from susano_ai.bench.recording import run_recording_bench
+
+    result = run_recording_bench(ticks=40, compression="lz4", flush_s=0.05)
+    assert result["dropped"] == 0
+    assert result["written"] >= 40 * 5  # ticks + 4 datagrams each (+ scenes)
+    assert result["convert_us"]["median"] > 0 and result["tick_bytes"] > 1000
