@@ -648,3 +648,19 @@ def test_recording_bench_runs_end_to_end() -> None:
     assert result["dropped"] == 0
     assert result["written"] >= 40 * 5  # ticks + 4 datagrams each (+ scenes)
     assert result["convert_us"]["median"] > 0 and result["tick_bytes"] > 1000
+
+
+def test_a_record_that_cannot_be_encoded_is_skipped_and_counted(tmp_path: Path) -> None:
+    path = tmp_path / "bad.mcap"
+    recorder = Recorder(path, rec_settings(tmp_path))
+    recorder.start()
+    recorder.record_tick(make_tick(0))
+    bad = dataclasses.replace(make_tick(1), errors=("\udcff not utf-8",))
+    recorder.record_tick(bad)
+    recorder.record_datagram(TOPIC_VISION, 5, "not bytes")  # type: ignore[arg-type]
+    recorder.record_tick(make_tick(2))
+    recorder.close()
+    s = recorder.stats()
+    assert s.bad_records == 2 and s.error == "" and s.last_bad
+    assert [t.tick for t in iter_ticks(path)] == [0, 2]
+    assert scan(path).complete

@@ -79,7 +79,9 @@ class RecorderStats:
     """A snapshot of the recorder. ``written`` messages are in the file (maybe not yet flushed);
     ``flushed`` of them were on disk (fsync'd) at the last flush; ``dropped`` were never queued
     (queue full, or recorder closed); ``bytes`` is the file size at the last flush;
-    ``last_flush_ns`` is ``time.monotonic_ns()`` at the last flush (0: none yet)."""
+    ``last_flush_ns`` is ``time.monotonic_ns()`` at the last flush (0: none yet);
+    ``bad_records`` could not be encoded (skipped; ``last_bad`` says why); ``error`` is the first
+    write error, after which nothing more is written."""
 
     path: str
     written: int = 0
@@ -92,6 +94,8 @@ class RecorderStats:
     flushes: int = 0
     last_flush_ns: int = 0
     scenes: int = 0
+    bad_records: int = 0
+    last_bad: str = ""
     error: str = ""
 
 
@@ -212,6 +216,8 @@ class Recorder:
         self._flushes = 0
         self._last_flush_ns = 0
         self._scenes = 0
+        self._bad_records = 0
+        self._last_bad = ""
         self._error = ""
 
     # -- the loop's side ---------------------------------------------------------------------
@@ -316,6 +322,8 @@ class Recorder:
             flushes=self._flushes,
             last_flush_ns=self._last_flush_ns,
             scenes=self._scenes,
+            bad_records=self._bad_records,
+            last_bad=self._last_bad,
             error=self._error,
         )
 
@@ -381,17 +389,23 @@ class Recorder:
         channels = self._channels
         if channels is None or self._error:
             return False  # a failed file: keep draining so producers never block
-        try:
+        try:  # encoding: a bad record is counted and skipped, the recording goes on
             if isinstance(item, TickRecord):
-                channels.write(TOPIC_TICK, item.t_ns, tick_to_proto(item).SerializeToString())
-                self._written += 1
-                self._maybe_scene(channels, item)
+                topic, t_ns = TOPIC_TICK, item.t_ns
+                data = tick_to_proto(item).SerializeToString()
             else:
-                topic, t_ns, data, source = item
-                msg = datagram_to_proto(t_ns, data, source)
-                channels.write(topic, t_ns, msg.SerializeToString())
-                self._written += 1
-        except Exception as exc:  # a disk error, or a record that cannot be encoded
+                topic, t_ns, payload, source = item
+                data = datagram_to_proto(t_ns, payload, source).SerializeToString()
+        except Exception as exc:
+            self._bad_records += 1
+            self._last_bad = f"{type(exc).__name__}: {exc}"
+            return False
+        try:  # writing: a disk error ends the file (drained and counted from here on)
+            channels.write(topic, t_ns, data)
+            self._written += 1
+            if isinstance(item, TickRecord):
+                self._maybe_scene(channels, item)
+        except Exception as exc:
             self._fail(exc)
             return False
         return True
@@ -403,7 +417,13 @@ class Recorder:
         if last is not None and rec.t_ns - last < self._scene_period_ns:
             return
         self._last_scene_ns = rec.t_ns
-        channels.write(TOPIC_SCENE, rec.t_ns, build_scene(rec).SerializeToString())
+        try:
+            scene = build_scene(rec).SerializeToString()
+        except Exception as exc:  # a value the scene cannot show: skip this picture
+            self._bad_records += 1
+            self._last_bad = f"scene: {type(exc).__name__}: {exc}"
+            return
+        channels.write(TOPIC_SCENE, rec.t_ns, scene)
         self._written += 1
         self._scenes += 1
 
