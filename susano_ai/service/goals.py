@@ -149,3 +149,13 @@ class GoalBook:
 
     def live_goals(self) -> dict[int, Goal]:
         return dict(self._live)
+
+
+def clamp_to_field(goal: Goal, half_length: float, half_width: float, margin: float) -> Goal:
+    """The goal moved inside the playing area (less ``margin``), so a formation written for a
+    bigger field still sends robots somewhere they can be."""
+    x = min(max(goal.x, -half_length + margin), half_length - margin)
+    y = min(max(goal.y, -half_width + margin), half_width - margin)
+    if x == goal.x and y == goal.y:
+        return goal
+    return Goal(x, y, goal.theta, goal.keeper)
