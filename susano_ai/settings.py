@@ -130,6 +130,9 @@ class PlannerSettings:
     side_hysteresis: float = rng(0.35, 0.0, 3.2)
     # The Eq. 18 cap is never below this (m/s), so a sharp turn slows the robot, never stalls it.
     turning_cap_floor: float = rng(0.3, 0.0, 3.0)
+    # Closing cap: the speed toward any obstacle centre stays under sqrt(2 a d), d the distance
+    # to its R_CR circle, a this deceleration (m/s^2; 0 turns the cap off).
+    closing_decel: float = rng(2.4, 0.0, 50.0)
     # A target closer than this to an obstacle centre is moved out to this distance (mm).
     target_clearance: float = rng(200.0, 0.0, 1000.0)
 

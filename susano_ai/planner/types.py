@@ -73,3 +73,6 @@ class Decision:
     command: BodyVelocity  # what the robot is told, in its own frame
     settled: bool  # within the settle distance and slow: the robot holds still
     note: str = ""  # why, when something unusual happened (both sides closed, error, ...)
+    cap_approach: float = float("nan")  # final-approach cap (m/s), replaces SP_min below 60 mm
+    members: tuple[int, ...] = ()  # ids of the obstacle group avoided together (neighbour chain)
+    waiting: bool = False  # both sides closed: the robot stops and waits

@@ -1,0 +1,375 @@
+"""Obstacle avoidance in the DPL frame (paper section 3.1, Eqs. 9-16, Figs. 6-11).
+
+An obstacle is ``(x, y, r, e, id)``: centre (mm, field frame), collision radius R_CR, expanded
+radius E_CR, id. Rules, in the order they are applied each tick:
+
+1. An obstacle blocks when its R_CR circle meets the DPL segment ahead of the robot: its centre
+   projects onto the DPL between the robot and the target (0 < X_R <= X_T; obstacles beyond the
+   target are not checked, as in the paper) and |Y_R| < R_CR. When the target itself lies inside
+   an obstacle's R_CR circle, that obstacle's radii shrink to the target's distance (minus 1 mm),
+   so the robot may reach the target but never passes closer to the obstacle than the target is.
+2. The penalty rule (``penalty.py``) may name a virtual obstacle, entering at the point where the
+   DPL enters the keep-out rectangle. The blocker is whichever the robot meets first on the DPL.
+3. Neighbour chain: the blocker's group is every obstacle linked to it by centre-to-centre
+   distances under ``pass_width`` (500 mm), followed from neighbour to neighbour. The group is
+   passed as a whole: on each side the candidate TTP is the tangent point (on the E_CR circle,
+   Eq. 15 with E_CR, as NOTES.md says) of the member with the widest tangent on that side. For a
+   single obstacle that is the paper's alpha_p / alpha_n choice; a narrow gap inside the group is
+   never used, a wide gap separates two groups, and the robot passes through it.
+4. A side is closed when its TTP member's E_CR circle crosses a touch or goal line lying on that
+   side of the path, when the line from the robot to its TTP enters a keep-out rectangle, or when
+   the group wraps round the robot (tangent more than 0.95 pi off the DPL).
+5. Side choice: the open side with the smaller deviation from the DPL. Hysteresis: a side held
+   from earlier ticks (for an obstacle that is still in the group) is kept while it is open,
+   unless the other side is cheaper by more than ``hysteresis`` rad. Both sides closed: the robot
+   stops and waits (``waiting``), holding its side memory, until a side opens.
+6. Inside E_CR (Eq. 16): when the robot is inside the blocker's E_CR circle the TTP is
+   (X_R, Y_R +- E_CR) in the DPL frame, sign by the side; the side away from the centre is the
+   default. A virtual obstacle is passed with its area on the inside of the turn: the robot goes
+   round the area's front, toward the target's side (for a target level with the robot: on the
+   side the corner's outward diagonal points to, seen along the line to the virtual obstacle).
+7. ``guard_heading``: while the robot is inside an obstacle's E_CR circle, the component of the
+   heading toward that obstacle's centre is removed (never closer than the target is).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..field import Rect
+from .penalty import PenaltyZone, penalty_rule, segment_hits_rect
+
+Obstacle = tuple[float, float, float, float, int]
+
+_WRAP_LIMIT = 0.95 * math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class Avoidance:
+    """The outcome of the avoidance rules for one tick. ``angle`` is the direction of travel
+    relative to the DPL (rad, + to the left); the TTP is in field coordinates."""
+
+    blocker_id: int = -1
+    side: int = 0
+    angle: float = 0.0
+    ttp_x: float = math.nan
+    ttp_y: float = math.nan
+    inside_ecr: bool = False
+    members: tuple[int, ...] = ()
+    waiting: bool = False
+    note: str = ""
+
+
+STRAIGHT = Avoidance()
+
+
+def virtual_obstacles(zones: Sequence[PenaltyZone], r: float, e: float) -> list[Obstacle]:
+    """The virtual obstacles +P and -P of every zone, in zone order (+P, -P, +P, -P...)."""
+    out: list[Obstacle] = []
+    for z in zones:
+        out.append((z.pos_x, z.pos_y, r, e, z.pos_id))
+        out.append((z.neg_x, z.neg_y, r, e, z.neg_id))
+    return out
+
+
+def avoid(
+    rx: float,
+    ry: float,
+    tx: float,
+    ty: float,
+    obstacles: Sequence[Obstacle],
+    zones: Sequence[PenaltyZone],
+    virtuals: Sequence[Obstacle],
+    play: Rect,
+    held_id: int,
+    held_side: int,
+    pass_width: float,
+    hysteresis: float,
+) -> Avoidance:
+    """Apply the avoidance rules (module docstring) from (rx, ry) toward (tx, ty)."""
+    dx = tx - rx
+    dy = ty - ry
+    dist = math.hypot(dx, dy)
+    if dist < 1.0:
+        return STRAIGHT
+    c = dx / dist
+    s = dy / dist
+    sqrt = math.sqrt
+    n_real = len(obstacles)
+    allobs = list(obstacles)
+    allobs.extend(virtuals)
+    n = len(allobs)
+    xs = [0.0] * n
+    ys = [0.0] * n
+    es = [0.0] * n
+    best = -1
+    best_entry = math.inf
+    for i in range(n):
+        ox, oy, r, e, _ = allobs[i]
+        ux = ox - rx
+        uy = oy - ry
+        xr = ux * c + uy * s
+        yr = uy * c - ux * s
+        xs[i] = xr
+        ys[i] = yr
+        qx = tx - ox
+        qy = ty - oy
+        q2 = qx * qx + qy * qy
+        if q2 < r * r:  # the target lies inside this collision circle: shrink to its distance
+            shrunk = max(sqrt(q2) - 1.0, 0.0)
+            e = shrunk + (e - r)
+            r = shrunk
+        es[i] = e
+        if 0.0 < xr <= dist and -r < yr < r:
+            entry = xr - sqrt(r * r - yr * yr)
+            if entry < best_entry:
+                best_entry = entry
+                best = i
+    for k, zone in enumerate(zones):
+        rule = penalty_rule(rx, ry, tx, ty, zone)
+        if rule is not None and rule[0] * dist < best_entry:
+            best_entry = rule[0] * dist
+            best = n_real + 2 * k + (0 if rule[1] > 0 else 1)
+    if best < 0:
+        return STRAIGHT
+
+    if best >= n_real:  # a virtual obstacle: pass it with its area on the inside of the turn
+        zone = zones[(best - n_real) // 2]
+        gx = 1.0 if zone.own else -1.0  # the area's front faces +x (own) or -x (opponent)
+        rise = (ty - ry) * gx
+        if abs(rise) >= 1.0:
+            # round the area's front, counter-clockwise for the own area when the target is at
+            # larger y: the area is then on the robot's left, the TTP on the right (-1)
+            side = -1 if rise > 0.0 else 1
+        else:
+            # the corner's outward diagonal, as seen along the line robot -> virtual obstacle
+            gy = 1.0 if (best - n_real) % 2 == 0 else -1.0
+            vx = xs[best] * c - ys[best] * s
+            vy = xs[best] * s + ys[best] * c
+            side = 1 if vx * gy - vy * gx >= 0.0 else -1
+        vid = allobs[best][4]
+        angle, lx, ly, inside = _ttp(xs[best], ys[best], es[best], side)
+        return _result(rx, ry, c, s, vid, side, angle, lx, ly, inside, (vid,), "penalty area")
+
+    members = _group(allobs, n_real, best, pass_width)
+    left_a = -math.inf
+    right_a = math.inf
+    left_m = right_m = -1
+    for m in members:
+        xr = xs[m]
+        yr = ys[m]
+        e = es[m]
+        d2 = xr * xr + yr * yr
+        if d2 <= e * e:
+            if m != best:
+                continue
+            la = math.atan2(yr + e, xr)  # Eq. 16 directions for the blocker
+            ra = math.atan2(yr - e, xr)
+        else:
+            t1 = math.asin(e / sqrt(d2))
+            t2 = math.atan2(yr, xr)
+            la = t2 + t1
+            ra = t2 - t1
+        if la > left_a:
+            left_a = la
+            left_m = m
+        if ra < right_a:
+            right_a = ra
+            right_m = m
+    ids = tuple(allobs[m][4] for m in members)
+    cand: dict[int, tuple[float, float, float, bool]] = {}
+    notes: list[str] = []
+    for side, m in ((1, left_m), (-1, right_m)):
+        if m < 0:
+            continue
+        angle, lx, ly, inside = _ttp(xs[m], ys[m], es[m], side)
+        if abs(angle) > _WRAP_LIMIT:
+            continue
+        px = rx + lx * c - ly * s
+        py = ry + lx * s + ly * c
+        if _line_closes(allobs[m], es[m], c, s, angle, side, play):
+            notes.append(f"{'left' if side > 0 else 'right'} closed by a field line")
+            continue
+        if any(segment_hits_rect(rx, ry, px, py, z.keep_out) for z in zones):
+            notes.append(f"{'left' if side > 0 else 'right'} closed by a penalty area")
+            continue
+        cand[side] = (angle, lx, ly, inside and m == best)
+    if not cand:
+        return Avoidance(
+            allobs[best][4], 0, 0.0, math.nan, math.nan, False, ids, True, "both sides closed: wait"
+        )
+    if held_side in cand and held_id in ids:
+        side = held_side
+        other = cand.get(-held_side)
+        if other is not None and abs(other[0]) + hysteresis < abs(cand[held_side][0]):
+            side = -held_side
+    elif len(cand) == 2:
+        side = 1 if abs(cand[1][0]) <= abs(cand[-1][0]) else -1
+    else:
+        side = next(iter(cand))
+    angle, lx, ly, inside = cand[side]
+    return _result(
+        rx, ry, c, s, allobs[best][4], side, angle, lx, ly, inside, ids, "; ".join(notes)
+    )
+
+
+def _ttp(xr: float, yr: float, e: float, side: int) -> tuple[float, float, float, bool]:
+    """TTP of one circle in the DPL frame: (angle, x, y, inside). Outside E_CR: the tangent point
+    on the E_CR circle (Eqs. 11-15, with E_CR); inside it: Eq. 16."""
+    d2 = xr * xr + yr * yr
+    if d2 <= e * e:
+        ly = yr + side * e
+        return math.atan2(ly, xr), xr, ly, True
+    t1 = math.asin(e / math.sqrt(d2))
+    a = math.atan2(yr, xr) + side * t1
+    length = math.sqrt(d2 - e * e)
+    return a, length * math.cos(a), length * math.sin(a), False
+
+
+def _result(
+    rx: float,
+    ry: float,
+    c: float,
+    s: float,
+    bid: int,
+    side: int,
+    angle: float,
+    lx: float,
+    ly: float,
+    inside: bool,
+    ids: tuple[int, ...],
+    note: str,
+) -> Avoidance:
+    return Avoidance(
+        bid, side, angle, rx + lx * c - ly * s, ry + lx * s + ly * c, inside, ids, False, note
+    )
+
+
+def _group(allobs: Sequence[Obstacle], n_real: int, start: int, pass_width: float) -> list[int]:
+    """The neighbour chain: real obstacles linked to ``start`` by centre distances < pass_width."""
+    pw2 = pass_width * pass_width
+    members = [start]
+    free = [j for j in range(n_real) if j != start]
+    k = 0
+    while k < len(members) and free:
+        xi, yi = allobs[members[k]][0], allobs[members[k]][1]
+        k += 1
+        rest = []
+        for j in free:
+            ox, oy = allobs[j][0], allobs[j][1]
+            if (ox - xi) * (ox - xi) + (oy - yi) * (oy - yi) < pw2:
+                members.append(j)
+            else:
+                rest.append(j)
+        free = rest
+    return members
+
+
+def _line_closes(
+    ob: Obstacle, e: float, c: float, s: float, angle: float, side: int, play: Rect
+) -> bool:
+    """True when ``ob``'s E_CR circle crosses a touch or goal line that lies on the ``side`` of
+    the path (the travel direction along the tangent at ``angle`` from the DPL)."""
+    ox, oy = ob[0], ob[1]
+    ca = math.cos(angle)
+    sa = math.sin(angle)
+    ux = c * ca - s * sa  # travel direction in the field
+    uy = s * ca + c * sa
+    # outward normals (nx, ny) of the four lines and the obstacle's distance to each
+    for nx, ny, gap in (
+        (-1.0, 0.0, ox - play.x_min),
+        (1.0, 0.0, play.x_max - ox),
+        (0.0, -1.0, oy - play.y_min),
+        (0.0, 1.0, play.y_max - oy),
+    ):
+        if gap < e and side * (nx * -uy + ny * ux) > 0.0:
+            return True
+    return False
+
+
+def guard_heading(
+    rx: float,
+    ry: float,
+    hx: float,
+    hy: float,
+    tx: float,
+    ty: float,
+    obstacles: Sequence[Obstacle],
+) -> tuple[float, float]:
+    """Remove from the unit heading (hx, hy) its component toward the centre of every obstacle
+    whose E_CR circle the robot is inside (never closer than the target is to that obstacle).
+    Boxed in from all sides, the robot backs straight away from the nearest such obstacle."""
+    nearest = math.inf
+    away_x = away_y = 0.0
+    touched = False
+    for ox, oy, _r, e, _id in obstacles:
+        ux = ox - rx
+        uy = oy - ry
+        d2 = ux * ux + uy * uy
+        if d2 >= e * e or d2 < 1e-12:
+            continue
+        qx = tx - ox
+        qy = ty - oy
+        keep = min(e, math.sqrt(qx * qx + qy * qy) - 1.0)
+        if d2 >= keep * keep:
+            continue
+        d = math.sqrt(d2)
+        wx = ux / d
+        wy = uy / d
+        if d < nearest:
+            nearest = d
+            away_x, away_y = -wx, -wy
+        dot = hx * wx + hy * wy
+        if dot > 0.0:
+            hx -= dot * wx
+            hy -= dot * wy
+            touched = True
+    if not touched:
+        return hx, hy
+    norm = math.hypot(hx, hy)
+    if norm < 0.2:
+        return away_x, away_y
+    return hx / norm, hy / norm
+
+
+def closing_cap(
+    rx: float,
+    ry: float,
+    hx: float,
+    hy: float,
+    tx: float,
+    ty: float,
+    obstacles: Sequence[Obstacle],
+    decel: float,
+) -> float:
+    """A speed cap (m/s) so that the robot could brake to rest before any R_CR circle that the
+    ray along (hx, hy) (the direction it is moving in) runs into: sqrt(2 decel L), L the distance
+    along the ray to the circle (m). Circles holding the target shrink as in ``avoid``; ``inf``
+    when the ray is free."""
+    if decel <= 0.0:
+        return math.inf
+    cap = math.inf
+    k = 2.0 * decel * 0.001
+    for ox, oy, r, _e, _id in obstacles:
+        ux = ox - rx
+        uy = oy - ry
+        along = ux * hx + uy * hy
+        if along <= 0.0:
+            continue
+        across = ux * hy - uy * hx
+        if across >= r or across <= -r:
+            continue
+        qx = tx - ox
+        qy = ty - oy
+        q2 = qx * qx + qy * qy
+        if q2 < r * r:
+            r = max(math.sqrt(q2) - 1.0, 0.0)
+            if across >= r or across <= -r:
+                continue
+        entry = along - math.sqrt(r * r - across * across)
+        limit = math.sqrt(k * entry) if entry > 0.0 else 0.0
+        if limit < cap:
+            cap = limit
+    return cap

@@ -1,0 +1,164 @@
+"""Penalty-area (defense area) avoidance, paper section 3.1 "Penalty Area Avoidance", Fig. 11.
+
+Each area the robot may not enter (the own area unless the robot is the keeper, the opponent area
+always) is a keep-out rectangle: the area grown by ``penalty_margin`` (the opponent area by at
+least ``Limits.avoid_opponent_area_mm``). Two virtual obstacles +P and -P stand
+``virtual_obstacle_inset`` (100 mm) inside the area's front corners, e.g. (-4900, +-1100) on the
+2019 Division A field. When the DPL crosses the front line and one side line of the keep-out
+rectangle, the TTP goes on the E_CR circle of the virtual obstacle at that side line; when it
+crosses both side lines, on the virtual obstacle nearer the robot. The TTP lies on the side of the
+virtual obstacle away from the area. A target inside the rectangle is moved out to its nearest
+edge (front or side line, never behind the goal line).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..field import FieldGeometry, Rect
+from ..settings import PlannerSettings
+from .types import Limits
+
+# Ids of the virtual obstacles in decisions (real obstacles have ids >= 0).
+OWN_POS_ID = -2
+OWN_NEG_ID = -3
+OPP_POS_ID = -4
+OPP_NEG_ID = -5
+
+
+@dataclass(frozen=True, slots=True)
+class PenaltyZone:
+    """One area the robot keeps out of."""
+
+    keep_out: Rect  # the area grown by the margin: the robot centre stays outside
+    front_x: float  # x of the keep-out rectangle's front line
+    own: bool
+    pos_x: float  # the virtual obstacle +P (positive y corner)
+    pos_y: float
+    pos_id: int
+    neg_x: float  # the virtual obstacle -P (negative y corner)
+    neg_y: float
+    neg_id: int
+    centre_x: float  # the area's centre (used to put the TTP on the far side of +-P)
+    centre_y: float
+
+
+def penalty_zones(
+    field: FieldGeometry, keeper: bool, limits: Limits, settings: PlannerSettings
+) -> tuple[PenaltyZone, ...]:
+    """The keep-out zones for one robot: the own area unless ``keeper``, the opponent area."""
+    zones: list[PenaltyZone] = []
+    inset = settings.virtual_obstacle_inset
+    if not keeper:
+        a = field.own_penalty_area()
+        m = settings.penalty_margin
+        zones.append(
+            PenaltyZone(
+                Rect(a.x_min - m, a.x_max + m, a.y_min - m, a.y_max + m),
+                a.x_max + m,
+                True,
+                a.x_max - inset,
+                a.y_max - inset,
+                OWN_POS_ID,
+                a.x_max - inset,
+                a.y_min + inset,
+                OWN_NEG_ID,
+                (a.x_min + a.x_max) / 2.0,
+                0.0,
+            )
+        )
+    a = field.opponent_penalty_area()
+    m = max(settings.penalty_margin, limits.avoid_opponent_area_mm)
+    zones.append(
+        PenaltyZone(
+            Rect(a.x_min - m, a.x_max + m, a.y_min - m, a.y_max + m),
+            a.x_min - m,
+            False,
+            a.x_min + inset,
+            a.y_max - inset,
+            OPP_POS_ID,
+            a.x_min + inset,
+            a.y_min + inset,
+            OPP_NEG_ID,
+            (a.x_min + a.x_max) / 2.0,
+            0.0,
+        )
+    )
+    return tuple(zones)
+
+
+def move_target_out(x: float, y: float, zones: tuple[PenaltyZone, ...]) -> tuple[float, float]:
+    """A target inside a keep-out rectangle moved to the nearest front or side edge (1 mm out)."""
+    for z in zones:
+        r = z.keep_out
+        if not (r.x_min < x < r.x_max and r.y_min < y < r.y_max):
+            continue
+        front = z.front_x + (1.0 if z.own else -1.0)
+        options = (
+            (abs(front - x), front, y),
+            (abs(r.y_max - y), x, r.y_max + 1.0),
+            (abs(y - r.y_min), x, r.y_min - 1.0),
+        )
+        _, x, y = min(options)
+    return x, y
+
+
+def penalty_rule(
+    rx: float, ry: float, tx: float, ty: float, zone: PenaltyZone
+) -> tuple[float, int] | None:
+    """Paper Fig. 11: which virtual obstacle the DPL from (rx, ry) to (tx, ty) must go round.
+
+    Returns (t_entry, +1 for +P or -1 for -P), t_entry in [0, 1] being where the DPL first
+    enters the keep-out rectangle, or None when the rule does not apply."""
+    r = zone.keep_out
+    dx = tx - rx
+    dy = ty - ry
+    t_pos = t_neg = t_front = 2.0
+    if (ry - r.y_max) * (ty - r.y_max) < 0.0:
+        t = (r.y_max - ry) / dy
+        if r.x_min <= rx + t * dx <= r.x_max:
+            t_pos = t
+    if (ry - r.y_min) * (ty - r.y_min) < 0.0:
+        t = (r.y_min - ry) / dy
+        if r.x_min <= rx + t * dx <= r.x_max:
+            t_neg = t
+    fx = zone.front_x
+    if (rx - fx) * (tx - fx) < 0.0:
+        t = (fx - rx) / dx
+        if r.y_min <= ry + t * dy <= r.y_max:
+            t_front = t
+    pos = t_pos <= 1.0
+    neg = t_neg <= 1.0
+    if pos and neg:
+        d_pos = (zone.pos_x - rx) ** 2 + (zone.pos_y - ry) ** 2
+        d_neg = (zone.neg_x - rx) ** 2 + (zone.neg_y - ry) ** 2
+        return min(t_pos, t_neg), (1 if d_pos <= d_neg else -1)
+    if t_front <= 1.0 and pos:
+        return min(t_front, t_pos), 1
+    if t_front <= 1.0 and neg:
+        return min(t_front, t_neg), -1
+    return None
+
+
+def segment_hits_rect(x0: float, y0: float, x1: float, y1: float, r: Rect) -> bool:
+    """True when the segment from (x0, y0) to (x1, y1) passes through the inside of ``r``
+    (Liang-Barsky clipping; touching an edge does not count)."""
+    t0 = 0.0
+    t1 = 1.0
+    dx = x1 - x0
+    dy = y1 - y0
+    for p, q in ((-dx, x0 - r.x_min), (dx, r.x_max - x0), (-dy, y0 - r.y_min), (dy, r.y_max - y0)):
+        if p == 0.0:
+            if q <= 0.0:
+                return False
+            continue
+        t = q / p
+        if p < 0.0:
+            if t > t1:
+                return False
+            t0 = max(t0, t)
+        else:
+            if t < t0:
+                return False
+            t1 = min(t1, t)
+    return t1 - t0 > 1e-9

@@ -1,0 +1,206 @@
+"""The per-robot planning step: DPL avoidance, speed ramp, turning cap and rule cap.
+
+``plan`` is pure and deterministic: the same inputs give the same outputs, no I/O, no clock.
+One call per robot per 16 ms tick; the returned PlannerState goes into the next call.
+
+Order of one step:
+1. Target: the goal, moved out of any penalty area the robot may not enter (``penalty.py``) and
+   out to ``target_clearance`` from any obstacle centre closer than that.
+2. Settle: within ``settle_distance`` of the target and slower than ``settle_speed`` (the last
+   commanded speed and the measured speed) the robot is settled and is commanded zero; it stays
+   settled until pushed further than ``settle_release`` or given a new goal.
+3. Avoidance (``avoidance.py``): blocker, side (with hysteresis), TTP; direction of travel.
+4. Speed: caps Eq. 6 (distance to the final target) or the final-approach cap, whichever is
+   larger; Eq. 18 on the circle through robot, TTP and target (floored at
+   ``turning_cap_floor``); SP_max; the rule cap. SP0 is held ``sp0_cycles`` ticks when starting
+   from rest, then Eqs. 7-8 ramp toward the smallest cap. The rule cap (Limits.speed_cap) is
+   applied last and is never exceeded.
+5. Command: the speed along the direction of travel, turned into the ROBOT frame with
+   ``robot.theta``; rotation toward ``goal.theta`` (gain ``heading_gain``, limit ``max_angular``),
+   or none when the goal has no heading.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..field import FieldGeometry
+from ..settings import PlannerSettings
+from ..world import RobotState, WorldState
+from .avoidance import (
+    STRAIGHT,
+    Obstacle,
+    avoid,
+    closing_cap,
+    guard_heading,
+    virtual_obstacles,
+)
+from .dpl import wrap_angle
+from .penalty import move_target_out, penalty_zones
+from .speed import approach_cap, eq6_cap, eq18_cap, ramp, turn_radius
+from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
+
+# Offset of own-robot ids among obstacle ids (opponents keep their own ids 0..15).
+OWN_ID_OFFSET = 100
+# Obstacle id of the ball when Limits.avoid_ball_mm asks to keep away from it.
+BALL_ID = -10
+
+_ZERO = BodyVelocity(0.0, 0.0, 0.0)
+
+
+def obstacles_for(
+    robot_id: int, world: WorldState, limits: Limits, settings: PlannerSettings
+) -> list[Obstacle]:
+    """Every obstacle of one robot: the opponents, the other own robots (id + 100), and the
+    ball when the rules keep robots away from it. Non-finite positions are skipped."""
+    r = settings.r_cr
+    e = settings.e_cr
+    isfinite = math.isfinite
+    out: list[Obstacle] = [
+        (o.x, o.y, r, e, o.id) for o in world.opponents if isfinite(o.x) and isfinite(o.y)
+    ]
+    for o in world.own:
+        if o.id != robot_id and isfinite(o.x) and isfinite(o.y):
+            out.append((o.x, o.y, r, e, OWN_ID_OFFSET + o.id))
+    ball = world.ball
+    if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
+        br = limits.avoid_ball_mm + world.field.robot_radius
+        out.append((ball.x, ball.y, br, br + (e - r), BALL_ID))
+    return out
+
+
+def push_target(
+    tx: float, ty: float, rx: float, ry: float, obstacles: list[Obstacle], clearance: float
+) -> tuple[float, float]:
+    """The target moved radially out to ``clearance`` from every obstacle centre nearer than
+    that (toward the robot when the target sits on the centre)."""
+    c2 = clearance * clearance
+    for ox, oy, _r, _e, _id in obstacles:
+        ux = tx - ox
+        uy = ty - oy
+        d2 = ux * ux + uy * uy
+        if d2 >= c2:
+            continue
+        d = math.sqrt(d2)
+        if d < 1e-6:
+            ux, uy = rx - ox, ry - oy
+            d = math.hypot(ux, uy)
+            if d < 1e-6:
+                ux, uy, d = -1.0, 0.0, 1.0
+        tx = ox + ux / d * clearance
+        ty = oy + uy / d * clearance
+    return tx, ty
+
+
+def plan(
+    state: PlannerState,
+    robot: RobotState,
+    goal: Goal,
+    world: WorldState,
+    field: FieldGeometry,
+    limits: Limits,
+    settings: PlannerSettings,
+) -> tuple[PlannerState, Decision]:
+    """One planning step for ``robot`` toward ``goal`` (module docstring)."""
+    rx, ry, th = robot.x, robot.y, robot.theta
+    cap_rule = limits.speed_cap
+    isfinite = math.isfinite
+    if not (
+        isfinite(rx) and isfinite(ry) and isfinite(th) and isfinite(goal.x) and isfinite(goal.y)
+    ) or not (cap_rule >= 0.0):
+        return _halt(state, robot, goal, "bad input: non-finite robot, goal or speed cap")
+    cap_rule = min(cap_rule, 1e3)
+
+    zones = penalty_zones(field, goal.keeper, limits, settings)
+    tx, ty = move_target_out(goal.x, goal.y, zones)
+    obstacles = obstacles_for(robot.id, world, limits, settings)
+    tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
+    dx = tx - rx
+    dy = ty - ry
+    dist = math.hypot(dx, dy)
+
+    new_goal = not (abs(goal.x - state.goal_x) <= 1.0 and abs(goal.y - state.goal_y) <= 1.0)
+    measured = math.hypot(robot.vx, robot.vy)
+    if not isfinite(measured):
+        measured = 0.0
+    angular = _angular(goal, th, settings)
+    cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
+    cap_a = approach_cap(dist, settings)
+
+    if (not new_goal and state.settled and dist <= settings.settle_release) or (
+        dist <= settings.settle_distance and max(state.speed, measured) < settings.settle_speed
+    ):
+        new_state = PlannerState(0.0, 0, state.side, state.blocker_id, goal.x, goal.y, True)
+        command = BodyVelocity(0.0, 0.0, angular) if angular else _ZERO
+        return new_state, Decision(
+            robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, cap_d, math.inf,
+            cap_rule, 0.0, 0.0, th, command, True, "", cap_a,
+        )  # fmt: skip
+
+    virtuals = virtual_obstacles(zones, settings.r_cr, settings.e_cr)
+    av = STRAIGHT
+    if dist >= 1.0:
+        av = avoid(
+            rx, ry, tx, ty, obstacles, zones, virtuals, field.playing_area(),
+            state.blocker_id, state.side, settings.pass_width, settings.side_hysteresis,
+        )  # fmt: skip
+
+    cap_t = math.inf
+    if av.side != 0 and settings.turning_cap:
+        b = math.hypot(tx - av.ttp_x, ty - av.ttp_y)
+        cap_t = max(eq18_cap(turn_radius(av.angle, b)), settings.turning_cap_floor)
+    phi = math.atan2(dy, dx) + av.angle
+    hx = math.cos(phi)
+    hy = math.sin(phi)
+    obstacles.extend(virtuals)
+    hx, hy = guard_heading(rx, ry, hx, hy, tx, ty, obstacles)
+    mx, my = hx, hy
+    if measured > 0.3:
+        mx, my = robot.vx / measured, robot.vy / measured
+    cap_c = closing_cap(rx, ry, mx, my, tx, ty, obstacles, settings.closing_decel)
+    sp_max = min(settings.sp_max, max(cap_d, cap_a), cap_t, cap_c, cap_rule)
+    if av.waiting:
+        sp_max = 0.0
+
+    prev = state.speed if isfinite(state.speed) else 0.0
+    cycles = 0 if prev <= 0.0 else state.cycles
+    if cycles < settings.sp0_cycles:
+        speed = min(settings.sp0, sp_max)
+    else:
+        speed = ramp(prev, sp_max, settings)
+    speed = max(min(speed, cap_c, cap_rule), 0.0)
+
+    vx = speed * hx
+    vy = speed * hy
+    ct = math.cos(th)
+    st = math.sin(th)
+    command = BodyVelocity(vx * ct + vy * st, vy * ct - vx * st, angular)
+
+    held_side = av.side if av.side != 0 else state.side
+    held_id = av.blocker_id if av.blocker_id != -1 else state.blocker_id
+    new_state = PlannerState(speed, cycles + 1, held_side, held_id, goal.x, goal.y, False)
+    return new_state, Decision(
+        robot.id, tx, ty, dist, av.blocker_id, av.side, av.ttp_x, av.ttp_y, av.inside_ecr,
+        cap_d, cap_t, cap_rule, sp_max, speed, math.atan2(hy, hx), command, False, av.note,
+        cap_a, av.members, av.waiting,
+    )  # fmt: skip
+
+
+def _angular(goal: Goal, theta: float, settings: PlannerSettings) -> float:
+    """Rotation toward the goal heading (rad/s), 0 without one."""
+    if goal.theta is None or not math.isfinite(goal.theta):
+        return 0.0
+    w = settings.heading_gain * wrap_angle(goal.theta - theta)
+    lim = settings.max_angular
+    return max(-lim, min(lim, w))
+
+
+def _halt(
+    state: PlannerState, robot: RobotState, goal: Goal, note: str
+) -> tuple[PlannerState, Decision]:
+    nan = math.nan
+    new_state = PlannerState(0.0, 0, state.side, state.blocker_id, goal.x, goal.y, False)
+    return new_state, Decision(
+        robot.id, goal.x, goal.y, nan, -1, 0, nan, nan, False, nan, nan, 0.0, 0.0, 0.0, nan,
+        _ZERO, False, note,
+    )  # fmt: skip
