@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import binascii
 import math
 import struct
 from pathlib import Path
@@ -50,10 +49,21 @@ def test_golden_payload_decodes_to_the_quantised_commands() -> None:
     )
 
 
+def reference_crc(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE bit by bit, as docs/radio.md describes it."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
+            crc &= 0xFFFF
+    return crc
+
+
 def test_crc_is_ccitt_false() -> None:
-    assert crc16_ccitt(b"123456789") == 0x29B1
+    assert crc16_ccitt(b"123456789") == reference_crc(b"123456789") == 0x29B1
     data = golden("payload_v1.hex")
-    assert crc16_ccitt(data[:-2]) == binascii.crc_hqx(data[:-2], 0xFFFF)
+    assert crc16_ccitt(data[:-2]) == reference_crc(data[:-2]) == 0x6BC6
 
 
 def test_eleven_robots_fit_an_802154_frame_and_twelve_do_not() -> None:

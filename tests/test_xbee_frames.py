@@ -187,3 +187,35 @@ def test_framer_never_crashes_on_random_bytes(data: bytes, mode: int) -> None:
     framer.feed(data)
     framer.feed(xbee.encode(xbee.TxStatus(1, 0), mode) * 2)
     assert len(framer._buf) < 2 * (xbee.MAX_FRAME_LENGTH + 4)
+
+
+@given(
+    st.binary(max_size=100),
+    st.integers(0, 255),
+    st.integers(0, 0xFFFF),
+    st.integers(0, 255),
+    st.sampled_from([1, 2]),
+)
+def test_hand_built_tx16_equals_digi_xbee(
+    data: bytes, frame_id: int, dest: int, options: int, mode: int
+) -> None:
+    addr = XBee16BitAddress(bytearray(dest.to_bytes(2, "big")))
+    theirs = TX16Packet(frame_id, addr, options, bytearray(data), MODES[mode])
+    ours = xbee.tx16(data, frame_id=frame_id, dest=dest, api_mode=mode, options=options)
+    assert ours == bytes(theirs.output(escaped=mode == 2))
+
+
+@given(
+    st.binary(max_size=100),
+    st.integers(0, 255),
+    st.integers(0, 2**64 - 1),
+    st.integers(0, 255),
+    st.sampled_from([1, 2]),
+)
+def test_hand_built_tx64_equals_digi_xbee(
+    data: bytes, frame_id: int, dest: int, options: int, mode: int
+) -> None:
+    addr = XBee64BitAddress(bytearray(dest.to_bytes(8, "big")))
+    theirs = TX64Packet(frame_id, addr, options, bytearray(data), MODES[mode])
+    ours = xbee.tx64(data, dest=dest, frame_id=frame_id, api_mode=mode, options=options)
+    assert ours == bytes(theirs.output(escaped=mode == 2))

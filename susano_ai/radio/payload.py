@@ -20,6 +20,7 @@ Eleven robots make 95 bytes, within the 100-byte RF payload of an 802.15.4 frame
 
 from __future__ import annotations
 
+import binascii
 import math
 import struct
 from collections.abc import Sequence
@@ -43,6 +44,7 @@ KICK_UNIT = 0.05  # m/s per unit
 DRIBBLER_LEVELS = 3  # levels 0..3; fraction = level / 3
 INT16_LIMIT = 32767
 KICK_LIMIT = 255
+_KICK_SCALE = 1.0 / KICK_UNIT
 
 FLAG_STOP = 0x10
 FLAG_CHIP = 0x20
@@ -73,26 +75,10 @@ class RadioFrame:
     version: int = VERSION
 
 
-def _crc_table() -> tuple[int, ...]:
-    table = []
-    for byte in range(256):
-        crc = byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-        table.append(crc & 0xFFFF)
-    return tuple(table)
-
-
-_CRC_TABLE = _crc_table()
-
-
 def crc16_ccitt(data: bytes | bytearray | memoryview, crc: int = 0xFFFF) -> int:
     """CRC-16/CCITT-FALSE: polynomial 0x1021, init 0xFFFF, no reflection, no final xor.
-    ``crc16_ccitt(b"123456789") == 0x29B1``."""
-    table = _CRC_TABLE
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ byte]
-    return crc
+    ``crc16_ccitt(b"123456789") == 0x29B1``. (``binascii.crc_hqx`` is this CRC, in C.)"""
+    return binascii.crc_hqx(data, crc)
 
 
 def _quantise(value: float, scale: float, limit: int) -> int:
@@ -102,44 +88,39 @@ def _quantise(value: float, scale: float, limit: int) -> int:
         return limit
     if scaled <= -limit:
         return -limit
-    return int(scaled + math.copysign(0.5, scaled))
-
-
-def _is_finite(command: RobotCommand) -> bool:
-    return all(
-        math.isfinite(v)
-        for v in (
-            command.forward,
-            command.left,
-            command.angular,
-            command.kick,
-            command.chip,
-            command.dribbler,
-        )
-    )
+    return int(scaled + 0.5) if scaled >= 0.0 else -int(0.5 - scaled)
 
 
 def _encode_robot(command: RobotCommand) -> bytes:
-    if not _is_finite(command):
+    forward, left, angular = command.forward, command.left, command.angular
+    kick, chip, dribbler = command.kick, command.chip, command.dribbler
+    isfinite = math.isfinite
+    if not (
+        isfinite(forward)
+        and isfinite(left)
+        and isfinite(angular)
+        and isfinite(kick)
+        and isfinite(chip)
+        and isfinite(dribbler)
+    ):
         # A non-finite value anywhere makes this robot a stop command: nothing else is trusted.
         return _ROBOT.pack(command.id | FLAG_STOP, 0, 0, 0, 0)
-    first = command.id
-    if command.stop:
-        first |= FLAG_STOP
+    first = command.id | FLAG_STOP if command.stop else command.id
     # A chip wins over a straight kick when its quantised speed is above zero.
-    kick = max(_quantise(command.chip, 1.0 / KICK_UNIT, KICK_LIMIT), 0)
-    if kick > 0:
+    units = _quantise(chip, _KICK_SCALE, KICK_LIMIT) if chip > 0.0 else 0
+    if units > 0:
         first |= FLAG_CHIP
-    else:
-        kick = max(_quantise(command.kick, 1.0 / KICK_UNIT, KICK_LIMIT), 0)
-    level = _quantise(min(max(command.dribbler, 0.0), 1.0), DRIBBLER_LEVELS, DRIBBLER_LEVELS)
-    first |= level << DRIBBLER_SHIFT
+    elif kick > 0.0:
+        units = _quantise(kick, _KICK_SCALE, KICK_LIMIT)
+    if dribbler > 0.0:
+        level = _quantise(dribbler if dribbler < 1.0 else 1.0, DRIBBLER_LEVELS, DRIBBLER_LEVELS)
+        first |= level << DRIBBLER_SHIFT
     return _ROBOT.pack(
         first,
-        _quantise(command.forward, VELOCITY_SCALE, INT16_LIMIT),
-        _quantise(command.left, VELOCITY_SCALE, INT16_LIMIT),
-        _quantise(command.angular, ANGULAR_SCALE, INT16_LIMIT),
-        kick,
+        _quantise(forward, VELOCITY_SCALE, INT16_LIMIT),
+        _quantise(left, VELOCITY_SCALE, INT16_LIMIT),
+        _quantise(angular, ANGULAR_SCALE, INT16_LIMIT),
+        units,
     )
 
 
@@ -164,11 +145,10 @@ def encode_frame(seq: int, commands: Sequence[RobotCommand]) -> bytes:
         if seen & bit:
             raise ValueError(f"robot id {command.id} appears twice")
         seen |= bit
-    body = bytearray(_HEADER.pack(MAGIC, VERSION, seq & 0xFFFF, len(commands)))
-    for command in commands:
-        body += _encode_robot(command)
-    body += _CRC.pack(crc16_ccitt(body))
-    return bytes(body)
+    body = _HEADER.pack(MAGIC, VERSION, seq & 0xFFFF, len(commands)) + b"".join(
+        [_encode_robot(command) for command in commands]
+    )
+    return body + _CRC.pack(binascii.crc_hqx(body, 0xFFFF))
 
 
 def split_commands(

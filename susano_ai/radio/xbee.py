@@ -185,24 +185,37 @@ def encode(frame: XBeeFrame, api_mode: int = 1) -> bytes:
 
 def escape_frame(raw: bytes) -> bytes:
     """API mode 2 form of an unescaped frame: every special byte after the start escaped."""
-    out = bytearray(raw[:1])
-    for b in raw[1:]:
-        if b in ESCAPED_BYTES:
-            out.append(ESCAPE)
-            out.append(b ^ 0x20)
-        else:
-            out.append(b)
-    return bytes(out)
+    rest = raw[1:]
+    # 0x7D first, so that the escape bytes inserted by the later replacements stay as they are.
+    rest = rest.replace(b"\x7d", b"\x7d\x5d").replace(b"\x7e", b"\x7d\x5e")
+    rest = rest.replace(b"\x11", b"\x7d\x31").replace(b"\x13", b"\x7d\x33")
+    return raw[:1] + rest
 
 
-def tx16(data: bytes, frame_id: int = 0, dest: int = BROADCAST16, api_mode: int = 1) -> bytes:
+def _frame(body: bytes, api_mode: int) -> bytes:
+    raw = b"\x7e" + len(body).to_bytes(2, "big") + body + bytes((0xFF - (sum(body) & 0xFF),))
+    if api_mode == 2:
+        return escape_frame(raw)
+    if api_mode != 1:
+        raise ValueError(f"api_mode must be 1 or 2, not {api_mode}")
+    return raw
+
+
+# The two transmit requests of the tick path are built here by hand: with digi-xbee's
+# TX16Packet.output() an escaped frame costs 10-25 µs, this about 2 µs. The tests check them
+# byte for byte against digi-xbee's packets for random data, addresses and frame ids.
+def tx16(
+    data: bytes, frame_id: int = 0, dest: int = BROADCAST16, api_mode: int = 1, options: int = 0
+) -> bytes:
     """A TX16 request frame (broadcast to 0xFFFF unless ``dest`` says otherwise)."""
-    return encode(Tx16Request(frame_id=frame_id, dest=dest, data=data), api_mode)
+    head = bytes((TYPE_TX16, frame_id, dest >> 8 & 0xFF, dest & 0xFF, options))
+    return _frame(head + data, api_mode)
 
 
-def tx64(data: bytes, dest: int, frame_id: int = 0, api_mode: int = 1) -> bytes:
+def tx64(data: bytes, dest: int, frame_id: int = 0, api_mode: int = 1, options: int = 0) -> bytes:
     """A TX64 request frame to a 64-bit address (unicast mode)."""
-    return encode(Tx64Request(frame_id=frame_id, dest=dest, data=data), api_mode)
+    head = bytes((TYPE_TX64, frame_id)) + dest.to_bytes(8, "big") + bytes((options,))
+    return _frame(head + data, api_mode)
 
 
 def _command(value: Any) -> str:
