@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..field import FieldGeometry
+from ..scenario import Scenario, ScenarioObstacle, obstacle_position
 from ..settings import Side
 
 # t (s since the start of the run) -> (x, y) in mm.
@@ -88,3 +89,23 @@ def to_vision_frame(setup: SimSetup, side: Side) -> SimSetup:
     )
     ball = None if setup.ball is None else (-setup.ball[0], -setup.ball[1])
     return SimSetup(own=own, opponents=opp, ball=ball)
+
+
+def setup_from_scenario(scenario: Scenario, side: Side) -> SimSetup:
+    """The starts and obstacles of a scenario (project frame) in SSL-Vision's frame; its targets
+    are the team AI's business. Moving obstacles follow ``obstacle_position``."""
+
+    def path_of(obstacle: ScenarioObstacle) -> PathFn | None:
+        if obstacle.static:
+            return None
+
+        def path(t: float) -> tuple[float, float]:
+            return obstacle_position(obstacle, t)
+
+        return path
+
+    own = tuple(RobotStart(r.id, r.start[0], r.start[1], r.start_theta) for r in scenario.robots)
+    opp = tuple(
+        OpponentStart(o.id, o.pos[0], o.pos[1], math.pi, path_of(o)) for o in scenario.obstacles
+    )
+    return to_vision_frame(SimSetup(own=own, opponents=opp, ball=(0.0, 0.0)), side)
