@@ -21,7 +21,10 @@ TOPIC_TICK = "/tick"
 TOPIC_VISION = "/vision/raw"
 TOPIC_REFEREE = "/referee/raw"
 TOPIC_SCENE = "/scene"
-DATAGRAM_TOPICS = (TOPIC_VISION, TOPIC_REFEREE)
+# Live control commands (JSON text, the control socket's request) stamped with the tick that
+# applied them: replay re-applies them at the same tick.
+TOPIC_CONTROL = "/control/raw"
+DATAGRAM_TOPICS = (TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL)
 
 # The safety states a tick reports.
 SAFETY_OK = "ok"

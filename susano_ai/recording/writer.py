@@ -41,6 +41,7 @@ from ..proto import susano_record_pb2 as pb
 from ..settings import RecordingSettings
 from .records import (
     DATAGRAM_TOPICS,
+    TOPIC_CONTROL,
     TOPIC_REFEREE,
     TOPIC_SCENE,
     TOPIC_TICK,
@@ -159,6 +160,7 @@ class _Channels:
             TOPIC_TICK: writer.register_channel(TOPIC_TICK, enc, tick_schema),
             TOPIC_VISION: writer.register_channel(TOPIC_VISION, enc, dgram_schema),
             TOPIC_REFEREE: writer.register_channel(TOPIC_REFEREE, enc, dgram_schema),
+            TOPIC_CONTROL: writer.register_channel(TOPIC_CONTROL, enc, dgram_schema),
             TOPIC_SCENE: writer.register_channel(TOPIC_SCENE, enc, scene_schema),
         }
         self.sequence: dict[str, int] = dict.fromkeys(self.ids, 0)

@@ -1,0 +1,86 @@
+"""``susano-ai goto``, ``halt`` and ``resume``: live commands to a running daemon.
+
+They talk to the daemon's control socket (a Unix socket, owner-only; see ``control.socket``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from ..service.control import default_socket_path, send_control
+from . import config_from_args, subparser
+
+
+def register(sub: Any) -> None:
+    p = subparser(
+        sub,
+        "goto",
+        "send one robot to a position (running daemon)",
+        "Send robot ROBOT to (X, Y) in the own frame (mm; our goal at negative x), with an\n"
+        "optional final heading THETA (rad). The goal holds until another goto, --release, or\n"
+        "halt.\n\n"
+        "example: susano-ai goto 3 -1500 200 --config config/sim.toml",
+    )
+    p.add_argument("robot", type=int, help="robot id, 0-15")
+    p.add_argument("x", type=float, help="target x, mm (own frame)")
+    p.add_argument("y", type=float, help="target y, mm (own frame)")
+    p.add_argument("theta", type=float, nargs="?", help="final heading, rad (optional)")
+    p.add_argument("--release", action="store_true", help="drop the live goal of ROBOT instead")
+    p.set_defaults(func=_goto)
+    p = subparser(
+        sub,
+        "halt",
+        "stop every robot now (running daemon)",
+        "Command every robot of a running daemon to stop, until `susano-ai resume` or a goto.",
+    )
+    p.set_defaults(func=lambda args: _send(args, {"cmd": "halt"}))
+    p = subparser(
+        sub,
+        "resume",
+        "lift a halt (running daemon)",
+        "Let a halted daemon's robots go back to their goals.",
+    )
+    p.set_defaults(func=lambda args: _send(args, {"cmd": "resume"}))
+    p = subparser(
+        sub,
+        "status",
+        "print a running daemon's status as JSON",
+        "Ask a running daemon for its status (ticks, lateness, safety state, robots, edges).",
+    )
+    p.set_defaults(func=lambda args: _send(args, {"cmd": "status"}))
+
+
+def _goto(args: argparse.Namespace) -> int:
+    if not 0 <= args.robot <= 15:
+        print("susano-ai goto: ROBOT must be an id from 0 to 15", file=sys.stderr)
+        return 2
+    if args.release:
+        return _send(args, {"cmd": "release", "robot": args.robot})
+    values = [args.x, args.y] + ([args.theta] if args.theta is not None else [])
+    if not all(math.isfinite(v) for v in values):
+        print("susano-ai goto: X, Y and THETA must be finite numbers", file=sys.stderr)
+        return 2
+    req: dict[str, Any] = {"cmd": "goto", "robot": args.robot, "x": args.x, "y": args.y}
+    if args.theta is not None:
+        req["theta"] = args.theta
+    return _send(args, req)
+
+
+def _send(args: argparse.Namespace, request: dict[str, Any]) -> int:
+    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
+    path = default_socket_path(cfg.control.socket)
+    try:
+        answer = send_control(path, request)
+    except (ConnectionError, OSError) as exc:
+        print(f"susano-ai {args.command}: {exc}", file=sys.stderr)
+        return 1
+    if not answer.get("ok"):
+        print(f"susano-ai {args.command}: refused: {answer.get('error')}", file=sys.stderr)
+        return 1
+    if "status" in answer:
+        print(json.dumps(answer["status"], indent=2))
+    return 0

@@ -1,0 +1,85 @@
+"""Building and running the daemon from a configuration (used by ``run`` and ``sim``)."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+
+import structlog
+
+from ..clock import MonotonicClock
+from ..config import Config, ConfigError
+from ..logs import configure_logging
+from ..planner.types import Goal
+from ..radio.link import make_link
+from ..recording.records import TickRecord
+from ..recording.writer import open_recorder
+from ..scenario import find_scenario
+from .daemon import Daemon
+from .scheduler import SpinWaiter
+
+log = structlog.get_logger("app")
+
+
+def scenario_goals(name_or_path: str) -> dict[int, Goal]:
+    """The own robots' targets of a scenario file, by robot id."""
+    scenario = find_scenario(name_or_path)
+    return {r.id: Goal(r.target[0], r.target[1], r.target_theta, r.keeper) for r in scenario.robots}
+
+
+async def serve(
+    cfg: Config,
+    *,
+    duration_s: float | None = None,
+    label: str = "",
+    scenario: str | None = None,
+    on_tick: Callable[[TickRecord], None] | None = None,
+    started: Callable[[Daemon, str], None] | None = None,
+) -> int:
+    """Run the daemon until SIGINT/SIGTERM or ``duration_s``; the recording is always finished."""
+    goals = None
+    name = scenario or (cfg.goals.scenario if cfg.goals.source == "scenario" else "")
+    if name:
+        goals = scenario_goals(name)
+    clock = MonotonicClock()
+    link = make_link(cfg.radio, cfg.team.color)
+    recorder = open_recorder(cfg.recording, cfg.to_dict(), label=label, clock=clock)
+    recorder.start()
+    where = str(getattr(recorder, "path", "")) or "(recording disabled)"
+    log.info("recording", path=where)
+    daemon = Daemon(
+        cfg,
+        clock,
+        SpinWaiter(round(cfg.tick.spin_us * 1e3)),
+        link,
+        recorder,
+        scenario_goals=goals,
+        on_tick=on_tick,
+    )
+    if started is not None:
+        started(daemon, where)
+    loop = asyncio.get_running_loop()
+    timer = loop.call_later(duration_s, daemon.request_stop) if duration_s else None
+    t0 = time.monotonic()
+    try:
+        return await daemon.run()
+    finally:
+        if timer is not None:
+            timer.cancel()
+        log.info("done", seconds=round(time.monotonic() - t0, 1), recording=where)
+
+
+def run_daemon(
+    cfg: Config,
+    *,
+    duration_s: float | None = None,
+    label: str = "",
+    scenario: str | None = None,
+) -> int:
+    configure_logging(cfg.log.level, cfg.log.format)
+    try:
+        return asyncio.run(serve(cfg, duration_s=duration_s, label=label, scenario=scenario))
+    except ConfigError as exc:
+        print(f"susano-ai: config error: {exc}")
+        return 2

@@ -1,0 +1,309 @@
+"""The composition root: the match daemon wired from the configuration, as plain code.
+
+Everything runs in one ``asyncio.TaskGroup``: the vision and referee receivers, the radio link, the
+control socket and the tick loop. Each edge is supervised: when it fails it is restarted after a
+delay, its state shows in every tick record, and the tick keeps running. The tick itself
+(``TickCore``) is pure; this module only moves bytes and timestamps between it and the edges.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import signal
+import time
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import structlog
+
+from ..clock import Clock
+from ..config import Config
+from ..planner.types import Goal
+from ..radio.link import RadioLink
+from ..recording.records import (
+    TOPIC_CONTROL,
+    TOPIC_REFEREE,
+    TOPIC_VISION,
+    LinkStatus,
+    TickRecord,
+)
+from ..recording.writer import TickRecorder
+from ..stats import percentile
+from ..vision.multicast import DatagramReceiver
+from .control import ControlServer, default_socket_path
+from .goals import ControlCommand
+from .scheduler import TickScheduler, TickTiming, Waiter
+from .tick import TickCore, TickInputs
+
+log = structlog.get_logger("daemon")
+
+
+@dataclass
+class EdgeState:
+    """How one supervised edge is doing; copied into every tick record."""
+
+    state: str = "starting"
+    restarts: int = 0
+    last_error: str = ""
+
+
+@dataclass
+class DaemonStats:
+    ticks: int = 0
+    stop_ticks_sent: int = 0
+    edges: dict[str, EdgeState] = field(default_factory=dict)
+
+
+class Daemon:
+    """The match daemon. ``run`` returns when ``stop`` is set and the stop frames are sent."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        clock: Clock,
+        waiter: Waiter,
+        link: RadioLink,
+        recorder: TickRecorder,
+        *,
+        scenario_goals: dict[int, Goal] | None = None,
+        control_path: Path | None = None,
+        restart_delay_s: float = 0.5,
+        on_tick: Callable[[TickRecord], None] | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self._clock = clock
+        self._link = link
+        self._recorder = recorder
+        self._restart_delay = restart_delay_s
+        self._on_tick_hook = on_tick
+        self.core = TickCore(cfg, perf_ns=time.perf_counter_ns, scenario_goals=scenario_goals)
+        period_ns = round(cfg.tick.period_ms * 1e6)
+        self.scheduler = TickScheduler(period_ns, clock, waiter)
+        self._vision: DatagramReceiver | None = None
+        self._referee: DatagramReceiver | None = None
+        self._control: list[ControlCommand] = []
+        self._control_path = control_path or (
+            default_socket_path(cfg.control.socket) if cfg.control.enabled else None
+        )
+        self._stop = asyncio.Event()
+        self._stopping_ticks = 0
+        self._last_status_ns = 0
+        self.stats = DaemonStats()
+        self.last_record: TickRecord | None = None
+
+    # -----------------------------------------------------------------------------------------
+
+    def request_stop(self) -> None:
+        self._stop.set()
+
+    def submit(self, command: ControlCommand) -> None:
+        """A live command, applied at the start of the next tick."""
+        self._control.append(command)
+
+    async def run(self) -> int:
+        """Run until a stop is requested (SIGINT, SIGTERM, or ``request_stop``)."""
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with contextlib.suppress(NotImplementedError, RuntimeError):
+                loop.add_signal_handler(sig, self.request_stop)
+        control = None
+        if self._control_path is not None:
+            control = ControlServer(self._control_path, self.submit, self.status)
+            await control.start()
+            log.info("control socket", path=str(self._control_path))
+        try:
+            async with asyncio.TaskGroup() as tg:
+                edges = [tg.create_task(self._supervise("vision", self._vision_edge))]
+                if self.cfg.referee.enabled:
+                    edges.append(tg.create_task(self._supervise("referee", self._referee_edge)))
+                edges.append(tg.create_task(self._supervise("radio", self._link.run)))
+                try:
+                    await self.scheduler.run(self._tick)
+                finally:
+                    for task in edges:
+                        task.cancel()
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                with contextlib.suppress(NotImplementedError, RuntimeError):
+                    loop.remove_signal_handler(sig)
+            if control is not None:
+                await control.close()
+            await self._link.close()
+            self._recorder.close()
+        log.info(
+            "stopped",
+            ticks=self.stats.ticks,
+            late=self.scheduler.stats.late,
+            missed=self.scheduler.stats.missed,
+            stop_frames=self.stats.stop_ticks_sent,
+        )
+        return 0
+
+    def status(self) -> dict[str, Any]:
+        rec = self.last_record
+        s = self.scheduler.stats
+        return {
+            "ticks": self.stats.ticks,
+            "late": s.late,
+            "missed": s.missed,
+            "lateness_p99_us": percentile(s.lateness_ns[-1000:], 99) / 1e3,
+            "safety": rec.safety if rec else "starting",
+            "robots": [r.id for r in rec.world.own] if rec and rec.world else [],
+            "edges": {k: v.state for k, v in self.stats.edges.items()},
+            "halted": self.core.goals.halted,
+        }
+
+    # -----------------------------------------------------------------------------------------
+
+    async def _tick(self, timing: TickTiming) -> bool:
+        now = timing.start_ns
+        stopping = self._stop.is_set()
+        vision = self._vision.drain() if self._vision is not None else []
+        referee = self._referee.drain() if self._referee is not None else []
+        control, self._control = self._control, []
+        out = self.core.step(
+            timing.index,
+            now,
+            TickInputs(vision=vision, referee=referee, control=control),
+            shutdown=stopping,
+        )
+        p0 = time.perf_counter_ns()
+        self._link.send(out.commands, out.payload, now)
+        p1 = time.perf_counter_ns()
+        rec = self._recorder
+        for t_recv, data in vision:
+            rec.record_datagram(TOPIC_VISION, t_recv, data, "vision")
+        for t_recv, data in referee:
+            rec.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
+        for command in control:
+            rec.record_datagram(
+                TOPIC_CONTROL, now, json.dumps(command.to_json()).encode(), "control"
+            )
+        link = self._link.status()
+        edges = {f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()}
+        sched = self.scheduler.stats
+        record = TickRecord(
+            tick=timing.index,
+            t_ns=now,
+            scheduled_ns=timing.deadline_ns,
+            lateness_ns=timing.lateness_ns,
+            predict_ns=out.predict_ns,
+            vision_age_ns=out.vision_age_ns,
+            safety=out.safety,
+            referee_command=out.referee_command,
+            world=out.world,
+            decisions=out.decisions,
+            radio_frames=(out.payload,),
+            link=LinkStatus(link.backend, link.state, dict(link.counters)),
+            stage_ns={**out.stage_ns, "send": p1 - p0},
+            counts={
+                **out.counts,
+                **edges,
+                "late_ticks": sched.late,
+                "missed_ticks": sched.missed,
+                "overruns": sched.overruns,
+                "vision_queue_dropped": self._vision.dropped if self._vision else 0,
+            },
+            errors=out.errors
+            + tuple(
+                f"{k}: {v.last_error}" for k, v in self.stats.edges.items() if v.state == "failed"
+            ),
+        )
+        rec.record_tick(record)
+        self.last_record = record
+        if self._on_tick_hook is not None:
+            self._on_tick_hook(record)
+        for error in out.new_errors:
+            log.error("tick error", error=error, tick=timing.index)
+        self.stats.ticks += 1
+        if now - self._last_status_ns >= 1_000_000_000:
+            self._last_status_ns = now
+            self._log_status(record)
+        if stopping:
+            self.stats.stop_ticks_sent += 1
+            self._stopping_ticks += 1
+            return self._stopping_ticks < self.cfg.safety.stop_ticks_on_exit
+        return True
+
+    def _log_status(self, rec: TickRecord) -> None:
+        s = self.scheduler.stats
+        r = self._recorder.stats()
+        recent = s.lateness_ns[-63:]
+        log.info(
+            "tick",
+            tick=rec.tick,
+            safety=rec.safety,
+            robots=len(rec.world.own) if rec.world else 0,
+            opponents=len(rec.world.opponents) if rec.world else 0,
+            lateness_p99_us=round(percentile(recent, 99) / 1e3, 1),
+            late=s.late,
+            link=rec.link.state,
+            vision_age_ms=round(rec.vision_age_ns / 1e6, 1) if rec.vision_age_ns >= 0 else None,
+            recorded=r.flushed,
+            flushes=r.flushes,
+            record_dropped=r.dropped,
+            record_error=r.error or None,
+        )
+        for d in rec.decisions:
+            log.debug(
+                "robot",
+                id=d.robot_id,
+                speed=round(d.speed, 3),
+                dist=round(d.dist_to_target, 1),
+                side=d.side,
+                settled=d.settled,
+            )
+
+    # -----------------------------------------------------------------------------------------
+
+    async def _supervise(self, name: str, body: Callable[[], Awaitable[None]]) -> None:
+        state = self.stats.edges.setdefault(name, EdgeState())
+        while True:
+            try:
+                state.state = "running"
+                await body()
+                state.state = "ended"
+                return
+            except asyncio.CancelledError:
+                state.state = "stopped"
+                raise
+            except Exception as exc:
+                state.state = "failed"
+                state.restarts += 1
+                state.last_error = f"{type(exc).__name__}: {exc}"
+                log.warning(
+                    "edge failed; restarting",
+                    edge=name,
+                    error=state.last_error,
+                    restarts=state.restarts,
+                    delay_s=self._restart_delay,
+                )
+                await asyncio.sleep(self._restart_delay)
+
+    async def _vision_edge(self) -> None:
+        v = self.cfg.vision
+        receiver = await DatagramReceiver.open(
+            v.group, v.port, v.interface, self._clock, v.queue_size
+        )
+        self._vision = receiver
+        try:
+            log.info("vision joined", group=v.group, port=v.port, interface=v.interface)
+            await asyncio.Event().wait()  # the receiver works from the loop's callbacks
+        finally:
+            receiver.close()
+            self._vision = None
+
+    async def _referee_edge(self) -> None:
+        r = self.cfg.referee
+        receiver = await DatagramReceiver.open(r.group, r.port, r.interface, self._clock, 64)
+        self._referee = receiver
+        try:
+            log.info("referee joined", group=r.group, port=r.port, interface=r.interface)
+            await asyncio.Event().wait()
+        finally:
+            receiver.close()
+            self._referee = None
