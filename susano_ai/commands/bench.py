@@ -24,6 +24,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "radio": ("susano_ai.bench.radio", "radio payload and frame encoding, link latency"),
     "recording": ("susano_ai.bench.recording", "tick record conversion and MCAP writing"),
     "tick": ("susano_ai.bench.tick", "the whole tick, inputs to radio frames"),
+    "sim": ("susano_ai.bench.sim", "embedded simulator real-time factor with 11 + 11 robots"),
 }
 
 
