@@ -160,3 +160,37 @@ def test_vision_packets_decode_with_latency_and_loss() -> None:
     lossy.run_for(1.0)
     c = lossy.counters
     assert 0.35 < c.vision_lost / (c.vision_lost + c.vision_packets) < 0.65
+
+
+def test_scenario_sets_starts_and_moving_obstacles() -> None:
+    from susano_ai.scenario import find_scenario, obstacle_position
+    from susano_ai.sim.setup import setup_from_scenario
+
+    sc = find_scenario("paper-fig12a")
+    cfg = load_config([CONFIG_DIR / "sim.toml"])
+    core = SimulatorCore(cfg, setup_from_scenario(sc, "negative"))
+    robot = sc.robot
+    own = core.pose("blue", robot.id)
+    assert own is not None and (own.x, own.y) == robot.start
+    for o in sc.obstacles:
+        opp = core.pose("yellow", o.id)
+        assert opp is not None and (opp.x, opp.y) == o.pos
+    # Mirrored into the vision frame when the own team plays on the positive half.
+    flipped = setup_from_scenario(sc, "positive")
+    assert flipped.own[0].x == -robot.start[0] and flipped.own[0].y == -robot.start[1]
+    moving = find_scenario("moving-crossing")
+    core = SimulatorCore(cfg, setup_from_scenario(moving, "negative"))
+    core.run_for(1.0)
+    for o in moving.obstacles:
+        opp = core.pose("yellow", o.id)
+        x, y = obstacle_position(o, core.t_ns * 1e-9)
+        assert opp is not None and math.hypot(opp.x - x, opp.y - y) < 1e-6
+
+
+def test_slippery_profile_lowers_traction_and_the_ramp() -> None:
+    cfg = load_config([CONFIG_DIR / "sim.toml", CONFIG_DIR / "sim-slippery.toml"])
+    assert cfg.sim.friction_accel < load_config([CONFIG_DIR / "sim.toml"]).sim.friction_accel
+    core = SimulatorCore(cfg, SimSetup(own=(RobotStart(0, -2000.0, 0.0),), ball=None))
+    drive(core, [RobotCommand(0, forward=2.0)], 1.0)
+    fwd = core.world.local_velocity(0)[0]
+    assert 1.0 < fwd < 1.3  # 1.2 m/s^2 ramp, within the 1.3 m/s^2 forward traction

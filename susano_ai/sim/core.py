@@ -158,9 +158,11 @@ class SimulatorCore:
         t_s = t * 1e-9
         h = self.dt_ns * 1e-9
         for slot, path in self.paths.items():
-            x, y = path(t_s)
-            x2, y2 = path(t_s + h)
-            vx, vy = (x2 - x) / (1000.0 * h), (y2 - y) / (1000.0 * h)
+            # Where the script puts it at the end of this step (scripted robots are not
+            # integrated), with the velocity over the step.
+            x0, y0 = path(t_s)
+            x, y = path(t_s + h)
+            vx, vy = (x - x0) / (1000.0 * h), (y - y0) / (1000.0 * h)
             self.world.set_pose(slot, x, y, float(self.world.theta[slot]), vx, vy)
         for slot, last in self.protocol_ns.items():
             if t - last > self.protocol_timeout_ns:
