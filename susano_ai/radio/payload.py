@@ -91,7 +91,14 @@ def _quantise(value: float, scale: float, limit: int) -> int:
     return int(scaled + 0.5) if scaled >= 0.0 else -int(0.5 - scaled)
 
 
-def _encode_robot(command: RobotCommand) -> bytes:
+def _q16(scaled: float) -> int:
+    """Round half away from zero and clamp to +-32767 (``scaled`` may be infinite)."""
+    if scaled >= 0.0:
+        return int(scaled + 0.5) if scaled < INT16_LIMIT else INT16_LIMIT
+    return -int(0.5 - scaled) if scaled > -INT16_LIMIT else -INT16_LIMIT
+
+
+def _robot_fields(command: RobotCommand) -> tuple[int, int, int, int, int]:
     forward, left, angular = command.forward, command.left, command.angular
     kick, chip, dribbler = command.kick, command.chip, command.dribbler
     isfinite = math.isfinite
@@ -104,7 +111,7 @@ def _encode_robot(command: RobotCommand) -> bytes:
         and isfinite(dribbler)
     ):
         # A non-finite value anywhere makes this robot a stop command: nothing else is trusted.
-        return _ROBOT.pack(command.id | FLAG_STOP, 0, 0, 0, 0)
+        return (command.id | FLAG_STOP, 0, 0, 0, 0)
     first = command.id | FLAG_STOP if command.stop else command.id
     # A chip wins over a straight kick when its quantised speed is above zero.
     units = _quantise(chip, _KICK_SCALE, KICK_LIMIT) if chip > 0.0 else 0
@@ -115,13 +122,21 @@ def _encode_robot(command: RobotCommand) -> bytes:
     if dribbler > 0.0:
         level = _quantise(dribbler if dribbler < 1.0 else 1.0, DRIBBLER_LEVELS, DRIBBLER_LEVELS)
         first |= level << DRIBBLER_SHIFT
-    return _ROBOT.pack(
+    return (
         first,
-        _quantise(forward, VELOCITY_SCALE, INT16_LIMIT),
-        _quantise(left, VELOCITY_SCALE, INT16_LIMIT),
-        _quantise(angular, ANGULAR_SCALE, INT16_LIMIT),
+        _q16(forward * VELOCITY_SCALE),
+        _q16(left * VELOCITY_SCALE),
+        _q16(angular * ANGULAR_SCALE),
         units,
     )
+
+
+def _encode_robot(command: RobotCommand) -> bytes:
+    return _ROBOT.pack(*_robot_fields(command))
+
+
+# One struct per robot count: the whole frame body is packed in one call.
+_BODIES = tuple(struct.Struct("<BBHB" + "BhhhB" * count) for count in range(MAX_ROBOTS + 1))
 
 
 def frame_size(count: int) -> int:
@@ -138,16 +153,17 @@ def encode_frame(seq: int, commands: Sequence[RobotCommand]) -> bytes:
     if len(commands) > MAX_ROBOTS:
         raise ValueError(f"at most {MAX_ROBOTS} robots per frame, got {len(commands)}")
     seen = 0
+    values: list[int] = [MAGIC, VERSION, seq & 0xFFFF, len(commands)]
     for command in commands:
-        if not 0 <= command.id < MAX_ROBOTS:
-            raise ValueError(f"robot id {command.id} outside 0..{MAX_ROBOTS - 1}")
-        bit = 1 << command.id
+        robot_id = command.id
+        if not 0 <= robot_id < MAX_ROBOTS:
+            raise ValueError(f"robot id {robot_id} outside 0..{MAX_ROBOTS - 1}")
+        bit = 1 << robot_id
         if seen & bit:
-            raise ValueError(f"robot id {command.id} appears twice")
+            raise ValueError(f"robot id {robot_id} appears twice")
         seen |= bit
-    body = _HEADER.pack(MAGIC, VERSION, seq & 0xFFFF, len(commands)) + b"".join(
-        [_encode_robot(command) for command in commands]
-    )
+        values += _robot_fields(command)
+    body = _BODIES[len(commands)].pack(*values)
     return body + _CRC.pack(binascii.crc_hqx(body, 0xFFFF))
 
 
