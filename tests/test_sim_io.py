@@ -186,7 +186,7 @@ async def test_truth_file_has_poses_and_a_summary(
     assert any("contact" in line for line in lines)  # they start overlapping
     assert any("robots" in line for line in lines)
     assert lines[-1]["summary"]["sim_time_s"] == pytest.approx(0.2, abs=0.002)
-    assert not (tmp_path / "port").exists() or sim.xbee_port == ""
+    assert not (tmp_path / "port").exists()  # removed with the emulator
 
 
 async def test_command_line_prints_the_pty_and_exits_0_on_sigterm(tmp_path: Path) -> None:

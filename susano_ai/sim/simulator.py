@@ -201,6 +201,10 @@ class Simulator:
             self._vision_sock.close()
             self._vision_sock = None
         await self.emulator.stop()
+        port_file = self.emulator.port_file
+        if self._started and port_file is not None:
+            with contextlib.suppress(OSError):
+                port_file.unlink()  # the path it names is gone with the emulator
         if self._truth is not None:
             self._truth.close(self.summary())
             self._truth = None
