@@ -338,3 +338,26 @@ async def test_null_link_counts_and_factory_picks_backends() -> None:
     sim = make_link(RadioSettings(backend="sim"), "yellow")
     assert isinstance(sim, SimProtocolLink) and sim.port == 10302
     assert isinstance(make_link(RadioSettings(backend="grsim"), "yellow"), GrSimLink)
+
+
+async def test_corrupted_rf_is_caught_by_the_payload_crc_and_replies_are_counted(
+    rig_factory: Callable[..., object],
+) -> None:
+    from susano_ai.radio.payload import PayloadError
+
+    rig: Rig = await rig_factory(2)  # type: ignore[misc]
+    await rig.wait_state("open")
+    rig.emu.corrupt_rf(1)
+    for seq in range(2):
+        commands = team(seq)
+        rig.link.send(commands, encode_frame(seq, commands), seq * TICK_NS)
+        async with asyncio.timeout(GUARD_S):
+            got = await rig.rf.get()
+        if seq == 0:
+            with pytest.raises(PayloadError) as info:
+                decode_frame(got.data)
+            assert info.value.reason == "bad_checksum"
+        else:
+            assert decode_frame(got.data).seq == 1
+    rig.emu.send_rx16(b"\x7e\x11 battery ok", source=0x0003)
+    await until(lambda: rig.link.status().counters.get("rx_rf", 0) == 1)
