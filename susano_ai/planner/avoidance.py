@@ -100,33 +100,30 @@ def avoid(
     n_real = len(obstacles)
     allobs = list(obstacles)
     allobs.extend(virtuals)
-    n = len(allobs)
-    xs = [0.0] * n
-    ys = [0.0] * n
-    es = [0.0] * n
     best = -1
     best_entry = math.inf
-    for i in range(n):
-        ox, oy, r, e, _ = allobs[i]
+    i = -1
+    for ox, oy, r, _e, _id in allobs:
+        i += 1
         ux = ox - rx
         uy = oy - ry
         xr = ux * c + uy * s
+        if xr <= 0.0 or xr > dist:
+            continue
         yr = uy * c - ux * s
-        xs[i] = xr
-        ys[i] = yr
+        if yr >= r or yr <= -r:
+            continue
         qx = tx - ox
         qy = ty - oy
         q2 = qx * qx + qy * qy
         if q2 < r * r:  # the target lies inside this collision circle: shrink to its distance
-            shrunk = max(sqrt(q2) - 1.0, 0.0)
-            e = shrunk + (e - r)
-            r = shrunk
-        es[i] = e
-        if 0.0 < xr <= dist and -r < yr < r:
-            entry = xr - sqrt(r * r - yr * yr)
-            if entry < best_entry:
-                best_entry = entry
-                best = i
+            r = max(sqrt(q2) - 1.0, 0.0)
+            if yr >= r or yr <= -r:
+                continue
+        entry = xr - sqrt(r * r - yr * yr)
+        if entry < best_entry:
+            best_entry = entry
+            best = i
     for k, zone in enumerate(zones):
         rule = penalty_rule(rx, ry, tx, ty, zone)
         if rule is not None and rule[0] * dist < best_entry:
@@ -135,6 +132,19 @@ def avoid(
     if best < 0:
         return STRAIGHT
 
+    def local(m: int) -> tuple[float, float, float]:
+        """Obstacle ``m`` in the DPL frame, with its (possibly shrunk) E_CR radius."""
+        ox, oy, r, e, _ = allobs[m]
+        ux = ox - rx
+        uy = oy - ry
+        qx = tx - ox
+        qy = ty - oy
+        q2 = qx * qx + qy * qy
+        if q2 < r * r:
+            e = max(sqrt(q2) - 1.0, 0.0) + (e - r)
+        return ux * c + uy * s, uy * c - ux * s, e
+
+    bx, by, be = local(best)
     if best >= n_real:  # a virtual obstacle: pass it with its area on the inside of the turn
         zone = zones[(best - n_real) // 2]
         gx = 1.0 if zone.own else -1.0  # the area's front faces +x (own) or -x (opponent)
@@ -146,21 +156,20 @@ def avoid(
         else:
             # the corner's outward diagonal, as seen along the line robot -> virtual obstacle
             gy = 1.0 if (best - n_real) % 2 == 0 else -1.0
-            vx = xs[best] * c - ys[best] * s
-            vy = xs[best] * s + ys[best] * c
+            vx = bx * c - by * s
+            vy = bx * s + by * c
             side = 1 if vx * gy - vy * gx >= 0.0 else -1
         vid = allobs[best][4]
-        angle, lx, ly, inside = _ttp(xs[best], ys[best], es[best], side)
+        angle, lx, ly, inside = _ttp(bx, by, be, side)
         return _result(rx, ry, c, s, vid, side, angle, lx, ly, inside, (vid,), "penalty area")
 
     members = _group(allobs, n_real, best, pass_width)
     left_a = -math.inf
     right_a = math.inf
     left_m = right_m = -1
+    loc: dict[int, tuple[float, float, float]] = {}
     for m in members:
-        xr = xs[m]
-        yr = ys[m]
-        e = es[m]
+        xr, yr, e = loc[m] = local(m)
         d2 = xr * xr + yr * yr
         if d2 <= e * e:
             if m != best:
@@ -184,15 +193,16 @@ def avoid(
     for side, m in ((1, left_m), (-1, right_m)):
         if m < 0:
             continue
-        angle, lx, ly, inside = _ttp(xs[m], ys[m], es[m], side)
+        xr, yr, e = loc[m]
+        angle, lx, ly, inside = _ttp(xr, yr, e, side)
         if abs(angle) > _WRAP_LIMIT:
             continue
         px = rx + lx * c - ly * s
         py = ry + lx * s + ly * c
-        if _line_closes(allobs[m], es[m], c, s, angle, side, play):
+        if _line_closes(allobs[m], e, c, s, angle, side, play):
             notes.append(f"{'left' if side > 0 else 'right'} closed by a field line")
             continue
-        if any(segment_hits_rect(rx, ry, px, py, z.keep_out) for z in zones):
+        if any(segment_hits_rect(rx, ry, px, py, z) for z in zones):
             notes.append(f"{'left' if side > 0 else 'right'} closed by a penalty area")
             continue
         cand[side] = (angle, lx, ly, inside and m == best)

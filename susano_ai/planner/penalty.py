@@ -13,7 +13,7 @@ edge (front or side line, never behind the goal line).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from ..field import FieldGeometry, Rect
 from ..settings import PlannerSettings
@@ -26,11 +26,14 @@ OPP_POS_ID = -4
 OPP_NEG_ID = -5
 
 
-@dataclass(frozen=True, slots=True)
-class PenaltyZone:
-    """One area the robot keeps out of."""
+class PenaltyZone(NamedTuple):
+    """One area the robot keeps out of: its keep-out rectangle (the area grown by the margin; the
+    robot centre stays outside) and its two virtual obstacles. A NamedTuple: built every tick."""
 
-    keep_out: Rect  # the area grown by the margin: the robot centre stays outside
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
     front_x: float  # x of the keep-out rectangle's front line
     own: bool
     pos_x: float  # the virtual obstacle +P (positive y corner)
@@ -39,65 +42,46 @@ class PenaltyZone:
     neg_x: float  # the virtual obstacle -P (negative y corner)
     neg_y: float
     neg_id: int
-    centre_x: float  # the area's centre (used to put the TTP on the far side of +-P)
-    centre_y: float
+
+    @property
+    def keep_out(self) -> Rect:
+        return Rect(self.x_min, self.x_max, self.y_min, self.y_max)
 
 
 def penalty_zones(
     field: FieldGeometry, keeper: bool, limits: Limits, settings: PlannerSettings
 ) -> tuple[PenaltyZone, ...]:
     """The keep-out zones for one robot: the own area unless ``keeper``, the opponent area."""
-    zones: list[PenaltyZone] = []
     inset = settings.virtual_obstacle_inset
-    if not keeper:
-        a = field.own_penalty_area()
-        m = settings.penalty_margin
-        zones.append(
-            PenaltyZone(
-                Rect(a.x_min - m, a.x_max + m, a.y_min - m, a.y_max + m),
-                a.x_max + m,
-                True,
-                a.x_max - inset,
-                a.y_max - inset,
-                OWN_POS_ID,
-                a.x_max - inset,
-                a.y_min + inset,
-                OWN_NEG_ID,
-                (a.x_min + a.x_max) / 2.0,
-                0.0,
-            )
-        )
-    a = field.opponent_penalty_area()
+    hl = field.length / 2.0
+    h = field.penalty_width / 2.0
+    depth = field.penalty_depth
     m = max(settings.penalty_margin, limits.avoid_opponent_area_mm)
-    zones.append(
-        PenaltyZone(
-            Rect(a.x_min - m, a.x_max + m, a.y_min - m, a.y_max + m),
-            a.x_min - m,
-            False,
-            a.x_min + inset,
-            a.y_max - inset,
-            OPP_POS_ID,
-            a.x_min + inset,
-            a.y_min + inset,
-            OPP_NEG_ID,
-            (a.x_min + a.x_max) / 2.0,
-            0.0,
-        )
-    )
-    return tuple(zones)
+    front = hl - depth
+    opp = PenaltyZone(
+        front - m, hl + m, -h - m, h + m, front - m, False,
+        front + inset, h - inset, OPP_POS_ID, front + inset, -h + inset, OPP_NEG_ID,
+    )  # fmt: skip
+    if keeper:
+        return (opp,)
+    m = settings.penalty_margin
+    own = PenaltyZone(
+        -hl - m, -front + m, -h - m, h + m, -front + m, True,
+        -front - inset, h - inset, OWN_POS_ID, -front - inset, -h + inset, OWN_NEG_ID,
+    )  # fmt: skip
+    return (own, opp)
 
 
 def move_target_out(x: float, y: float, zones: tuple[PenaltyZone, ...]) -> tuple[float, float]:
     """A target inside a keep-out rectangle moved to the nearest front or side edge (1 mm out)."""
     for z in zones:
-        r = z.keep_out
-        if not (r.x_min < x < r.x_max and r.y_min < y < r.y_max):
+        if not (z.x_min < x < z.x_max and z.y_min < y < z.y_max):
             continue
         front = z.front_x + (1.0 if z.own else -1.0)
         options = (
             (abs(front - x), front, y),
-            (abs(r.y_max - y), x, r.y_max + 1.0),
-            (abs(y - r.y_min), x, r.y_min - 1.0),
+            (abs(z.y_max - y), x, z.y_max + 1.0),
+            (abs(y - z.y_min), x, z.y_min - 1.0),
         )
         _, x, y = min(options)
     return x, y
@@ -110,7 +94,7 @@ def penalty_rule(
 
     Returns (t_entry, +1 for +P or -1 for -P), t_entry in [0, 1] being where the DPL first
     enters the keep-out rectangle, or None when the rule does not apply."""
-    r = zone.keep_out
+    r = zone
     dx = tx - rx
     dy = ty - ry
     t_pos = t_neg = t_front = 2.0
@@ -140,7 +124,7 @@ def penalty_rule(
     return None
 
 
-def segment_hits_rect(x0: float, y0: float, x1: float, y1: float, r: Rect) -> bool:
+def segment_hits_rect(x0: float, y0: float, x1: float, y1: float, r: Rect | PenaltyZone) -> bool:
     """True when the segment from (x0, y0) to (x1, y1) passes through the inside of ``r``
     (Liang-Barsky clipping; touching an edge does not count)."""
     t0 = 0.0

@@ -19,6 +19,13 @@ import math
 from ..settings import PlannerSettings
 
 
+def eq6(dist_mm: float) -> float:
+    """Eq. 6 as printed, on the distance to the final target (mm -> m/s); 0 where the root's
+    argument is negative."""
+    arg = 0.0048 * dist_mm - 0.22
+    return math.sqrt(arg) - 0.26 if arg > 0.0 else -0.26
+
+
 def eq6_cap(dist_mm: float, stop_distance: float = 60.0, sp_min: float = 0.01) -> float:
     """Eq. 6: the speed cap from the distance to the final target (m/s); SP_min at or below
     ``stop_distance``. Never negative."""

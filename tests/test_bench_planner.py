@@ -1,0 +1,70 @@
+"""The shipped scenarios closed loop through the harness, with their pass criteria, and the
+``susano-ai bench planner`` command end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from susano_ai.bench.bound import bang_bang_time, shortest_path
+from susano_ai.bench.harness import SimParams, simulate
+from susano_ai.cli import main
+from susano_ai.scenario import SCENARIOS_DIR, load_scenarios
+from susano_ai.settings import PlannerSettings
+
+S = PlannerSettings()
+SCENARIOS = load_scenarios(SCENARIOS_DIR)
+
+
+@pytest.mark.parametrize("scn", SCENARIOS, ids=[s.name for s in SCENARIOS])
+def test_shipped_scenario_closed_loop(scn) -> None:  # type: ignore[no-untyped-def]
+    res = simulate(scn, S, SimParams(seed=1))
+    assert res.reached, f"{scn.name}: not reached, {res.final_distance_mm:.0f} mm off"
+    assert res.final_distance_mm <= S.settle_distance
+    assert math.isfinite(res.ratio) and res.ratio >= 1.0  # never faster than the bound
+    if res.static:
+        assert res.contacts == 0
+        assert res.min_clearance_mm >= 200.0
+        assert res.side_switches == 0
+    if scn.speed_cap < 3.0:
+        assert max(res.trace_speed) <= scn.speed_cap + 1e-9
+
+
+def test_bang_bang_bound() -> None:
+    assert bang_bang_time(3000.0, 3.0, 3.0) == pytest.approx(2.0)  # exactly reaches 3 m/s
+    assert bang_bang_time(6000.0, 3.0, 3.0) == pytest.approx(3.0)
+    assert bang_bang_time(750.0, 3.0, 3.0) == pytest.approx(1.0)  # triangle profile
+    length, path = shortest_path((0.0, 0.0), (2000.0, 0.0), [], [])
+    assert length == pytest.approx(2000.0) and len(path) == 2
+    # round one circle of 250 mm centred on the line: longer than straight, shorter than a box
+    length, _ = shortest_path((0.0, 0.0), (2000.0, 0.0), [(1000.0, 0.0)], [])
+    tangent = 2 * math.sqrt(1000**2 - 250**2)
+    assert tangent < length < tangent * 1.01 + 2 * 250 * 0.6
+
+
+def test_bench_planner_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scn = SCENARIOS_DIR / "paper-fig12a.toml"
+    code = main(["bench", "planner", "--scenarios", str(scn), "--json", "--plot", str(tmp_path)])
+    assert code == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    row, summ = lines[0], lines[-1]["summary"]
+    for key in (
+        "scenario", "reached", "time_s", "bound_s", "ratio", "path_mm", "min_clearance_mm",
+        "contacts", "side_switches", "compute_us_mean", "compute_us_p99",
+    ):  # fmt: skip
+        assert key in row
+    assert row["scenario"] == "paper-fig12a" and row["reached"] is True
+    assert summ["scenarios"] == 1 and summ["static_ok"] is True
+    png = tmp_path / "paper-fig12a.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_planner_table_and_bad_path(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["bench", "planner", "--scenarios", str(SCENARIOS_DIR / "paper-fig13.toml")])
+    out = capsys.readouterr().out
+    assert code == 0 and "paper-fig13" in out and "reached" in out
+    assert main(["bench", "planner", "--scenarios", "/nonexistent/x.toml"]) == 2
+    assert "no such scenario file" in capsys.readouterr().err

@@ -1,0 +1,165 @@
+"""plan(): SP0 hold, ramp, rule cap, settling, frames, heading; Hypothesis invariants."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from susano_ai.config import load_field_profile
+from susano_ai.planner.planner import plan
+from susano_ai.planner.types import Goal, Limits, PlannerState
+from susano_ai.settings import PlannerSettings
+from susano_ai.world import BallState, RobotState, WorldState
+
+S = PlannerSettings()
+F = load_field_profile("div-a-2026")
+
+
+def world(robot: RobotState, opponents: tuple[RobotState, ...] = ()) -> WorldState:
+    return WorldState(0, (robot,), opponents, None, F)
+
+
+def test_sp0_held_five_cycles_then_ramp() -> None:
+    robot = RobotState(0, -3000, 0, 0.0)
+    state = PlannerState()
+    speeds = []
+    for _ in range(8):
+        state, d = plan(state, robot, Goal(3000, 0), world(robot), F, Limits(), S)
+        speeds.append(d.speed)
+    assert speeds[:5] == [1.2] * 5
+    assert speeds[5:] == pytest.approx([1.24, 1.28, 1.32])
+
+
+def test_rule_cap_is_never_exceeded() -> None:
+    robot = RobotState(0, -3000, 0, 0.0)
+    state = PlannerState(speed=2.8, cycles=50, goal_x=3000, goal_y=0)
+    state, d = plan(state, robot, Goal(3000, 0), world(robot), F, Limits(speed_cap=1.5), S)
+    assert d.speed == 1.5 and d.cap_rule == 1.5
+    assert math.hypot(d.command.forward, d.command.left) == pytest.approx(1.5)
+    _, halt = plan(state, robot, Goal(3000, 0), world(robot), F, Limits(speed_cap=0.0), S)
+    assert halt.speed == 0.0 and halt.command.forward == 0.0
+
+
+def test_command_is_in_the_robot_frame() -> None:
+    # moving +x in the field while facing +y: the robot moves to its right (negative left)
+    robot = RobotState(0, -3000, 0, math.pi / 2)
+    _, d = plan(PlannerState(), robot, Goal(3000, 0), world(robot), F, Limits(), S)
+    assert d.command.forward == pytest.approx(0.0, abs=1e-9)
+    assert d.command.left == pytest.approx(-1.2)
+    assert d.heading == pytest.approx(0.0)
+
+
+def test_heading_control() -> None:
+    robot = RobotState(0, 0, 0, 0.0)
+    _, d = plan(PlannerState(), robot, Goal(1000, 0, theta=0.1), world(robot), F, Limits(), S)
+    assert d.command.angular == pytest.approx(S.heading_gain * 0.1)
+    _, d = plan(PlannerState(), robot, Goal(1000, 0, theta=3.0), world(robot), F, Limits(), S)
+    assert d.command.angular == S.max_angular
+    _, d = plan(PlannerState(), robot, Goal(1000, 0), world(robot), F, Limits(), S)
+    assert d.command.angular == 0.0
+
+
+def test_settles_on_the_target_instead_of_creeping() -> None:
+    """A robot that follows its command exactly reaches the target and settles."""
+    x = -1000.0
+    state = PlannerState()
+    ticks = 0
+    for _ in range(400):
+        ticks += 1
+        robot = RobotState(0, x, 0.0, 0.0, vx=state.speed)
+        state, d = plan(state, robot, Goal(0.0, 0.0), world(robot), F, Limits(), S)
+        if d.settled:
+            break
+        x += d.command.forward * 16.0
+    assert d.settled and abs(x) <= S.settle_distance
+    assert ticks * 0.016 < 2.5  # creeping at 0.01 m/s over the last 60 mm alone would take 6 s
+    # settled: stays settled under noise, restarts when pushed away or given a new goal
+    robot = RobotState(0, x + 5.0, 3.0, 0.0)
+    state, d = plan(state, robot, Goal(0.0, 0.0), world(robot), F, Limits(), S)
+    assert d.settled and d.command.forward == 0.0
+    robot = RobotState(0, x + 200.0, 0.0, 0.0)
+    _, d = plan(state, robot, Goal(0.0, 0.0), world(robot), F, Limits(), S)
+    assert not d.settled
+
+
+def test_bad_input_stops() -> None:
+    robot = RobotState(0, math.nan, 0.0, 0.0)
+    _, d = plan(PlannerState(), robot, Goal(0.0, 0.0), world(robot), F, Limits(), S)
+    assert d.command.forward == 0.0 and d.command.left == 0.0 and d.note
+
+
+def test_ball_is_avoided_when_the_rules_say_so() -> None:
+    robot = RobotState(0, -2000, 0, 0.0)
+    w = WorldState(0, (robot,), (), BallState(0.0, 30.0), F)
+    _, d = plan(PlannerState(), robot, Goal(2000, 0), w, F, Limits(avoid_ball_mm=500.0), S)
+    assert d.blocker_id == -10 and d.side == -1
+    _, d = plan(PlannerState(), robot, Goal(2000, 0), w, F, Limits(), S)
+    assert d.blocker_id == -1
+
+
+coord_x = st.floats(-6500, 6500, allow_nan=False)
+coord_y = st.floats(-5000, 5000, allow_nan=False)
+robots = st.builds(
+    RobotState,
+    id=st.integers(0, 15),
+    x=coord_x,
+    y=coord_y,
+    theta=st.floats(-4, 4),
+    vx=st.floats(-3, 3),
+    vy=st.floats(-3, 3),
+)
+states = st.builds(
+    PlannerState,
+    speed=st.floats(0, 3.5),
+    cycles=st.integers(0, 10),
+    side=st.sampled_from([-1, 0, 1]),
+    blocker_id=st.integers(-5, 115),
+    goal_x=st.one_of(st.just(math.nan), coord_x),
+    goal_y=coord_y,
+    settled=st.booleans(),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    state=states,
+    robot=robots,
+    gx=coord_x,
+    gy=coord_y,
+    theta=st.one_of(st.none(), st.floats(-4, 4)),
+    keeper=st.booleans(),
+    opponents=st.lists(robots, max_size=11),
+    cap=st.floats(0.0, 3.0),
+    ball_avoid=st.sampled_from([0.0, 500.0]),
+)
+def test_random_worlds_never_nan_never_above_cap_deterministic(
+    state: PlannerState,
+    robot: RobotState,
+    gx: float,
+    gy: float,
+    theta: float | None,
+    keeper: bool,
+    opponents: list[RobotState],
+    cap: float,
+    ball_avoid: float,
+) -> None:
+    w = WorldState(0, (robot,), tuple(opponents), BallState(gx / 2, gy / 2), F)
+    goal = Goal(gx, gy, theta, keeper)
+    limits = Limits(speed_cap=cap, avoid_ball_mm=ball_avoid)
+    s1, d1 = plan(state, robot, goal, w, F, limits, S)
+    s2, d2 = plan(state, robot, goal, w, F, limits, S)
+    assert (s1, d1.command, d1.speed, d1.side, d1.blocker_id) == (
+        s2,
+        d2.command,
+        d2.speed,
+        d2.side,
+        d2.blocker_id,
+    )
+    c = d1.command
+    assert all(math.isfinite(v) for v in (c.forward, c.left, c.angular, d1.speed, s1.speed))
+    assert 0.0 <= d1.speed <= cap + 1e-12
+    assert math.hypot(c.forward, c.left) <= cap + 1e-9
+    assert abs(c.angular) <= S.max_angular + 1e-12
