@@ -350,3 +350,26 @@ def _check_range(f: dataclasses.Field[Any], value: Any, key: str, where: str) ->
 def _show(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def with_overrides(cfg: Config, overrides: Sequence[str], source: str = "stored config") -> Config:
+    """``cfg`` with ``--set`` style overrides applied and validated (e.g. on a recording's config).
+    Changing ``field.profile`` reloads the geometry from that profile."""
+    data = cfg.to_dict()
+    profile_changed = False
+    for item in overrides:
+        key, value = _parse_override(item)
+        table = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            nxt = table.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"--set {item}: '{part}' is not a section")
+            table = nxt
+        table[parts[-1]] = value
+        profile_changed |= key == "field.profile"
+    new = config_from_dict(data, source)
+    if profile_changed:
+        geometry = load_field_profile(new.field.profile, "--set field.profile")
+        new = dataclasses.replace(new, geometry=geometry)
+    return new

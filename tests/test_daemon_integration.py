@@ -23,6 +23,8 @@ from susano_ai.config import CONFIG_DIR, load_config
 from susano_ai.radio.emulator import RfPayload, XBeeEmulator
 from susano_ai.radio.payload import decode_frame
 from susano_ai.recording.reader import iter_ticks, scan
+from susano_ai.replay import recorded_config, replay_recording
+from susano_ai.service.control import send_control
 from susano_ai.stats import median
 from susano_ai.vision.multicast import free_udp_port
 from susano_ai.vision.publisher import FrameBuilder, Scene, VisionPublisher
@@ -216,3 +218,65 @@ async def test_run_refuses_bad_arguments(bad: str, tmp_path: Path) -> None:
     _, err = await proc.communicate()
     assert proc.returncode == 2
     assert err.decode().count("\n") <= 3
+
+
+async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        proc = await asyncio.create_subprocess_exec(
+            *r.args("--label", "replay"),
+            stdout=asyncio.subprocess.DEVNULL,
+            stderr=asyncio.subprocess.DEVNULL,
+        )
+        try:
+            await _wait_frames(r, 40, proc)
+            # a live command in the middle of the run: it is recorded and replayed too
+            ctl = tmp_path / "ctl.sock"
+            answer = await asyncio.to_thread(
+                send_control, ctl, {"cmd": "goto", "robot": 1, "x": -500.0, "y": -500.0}
+            )
+            assert answer == {"ok": True}
+            await _wait_frames(r, 120, proc)
+            proc.send_signal(signal.SIGTERM)
+            async with asyncio.timeout(30):
+                await proc.wait()
+        finally:
+            await _end(proc)
+    (path,) = tmp_path.glob("susano-*-replay.mcap")
+    result = replay_recording(path, recorded_config(path))
+    assert result.ticks >= 100
+    assert result.all_identical, result.differences
+    goals = [d for t in iter_ticks(path) for d in t.decisions if d.robot_id == 1]
+    assert any(abs(d.target_x + 500.0) < 1.0 and abs(d.target_y + 500.0) < 1.0 for d in goals)
+
+    out = tmp_path / "tuned.mcap"
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "susano_ai",
+        "replay",
+        str(path),
+        "--check",
+        "--set",
+        "planner.sp0=0.5",
+        "--out",
+        str(out),
+        stdout=asyncio.subprocess.PIPE,
+        stderr=asyncio.subprocess.PIPE,
+    )
+    stdout, _ = await proc.communicate()
+    assert proc.returncode == 1  # a changed planner decides differently: --check says so
+    assert "differs: tick" in stdout.decode()
+    assert scan(out).complete and len(list(iter_ticks(out))) == result.ticks
+
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "susano_ai",
+        "replay",
+        str(path),
+        "--check",
+        stdout=asyncio.subprocess.PIPE,
+        stderr=asyncio.subprocess.PIPE,
+    )
+    stdout, _ = await proc.communicate()
+    assert proc.returncode == 0, stdout.decode()

@@ -184,6 +184,8 @@ class Recorder:
     ``susano-ai/config`` and as the attachment ``config.json``; ``susano-ai/run`` holds the version,
     start times and host name. ``clock`` (the service's injected clock) dates the attachment and
     is written as ``start_clock_ns`` so clock times can be related to wall time.
+    ``block=True`` is for offline writers (replay): a full queue makes them wait for the writer
+    thread instead of dropping; the live daemon never blocks.
     """
 
     def __init__(
@@ -194,8 +196,11 @@ class Recorder:
         config: Mapping[str, Any] | None = None,
         clock: Clock | None = None,
         label: str = "",
+        block: bool = False,
     ) -> None:
         self.path = Path(path)
+        self._block = block
+        self._put_timeout = 10.0 if block else None  # a dead writer thread must not hang us
         self._settings = settings
         self._config = dict(config) if config is not None else {}
         self._clock = clock
@@ -258,7 +263,7 @@ class Recorder:
             self._count_drop(tick=True)
             return False
         try:
-            self._queue.put_nowait(rec)
+            self._queue.put(rec, block=self._block, timeout=self._put_timeout)
         except queue.Full:
             self._count_drop(tick=True)
             return False
@@ -272,7 +277,7 @@ class Recorder:
             self._count_drop(tick=False)
             return False
         try:
-            self._queue.put_nowait((topic, t_recv_ns, data, source))
+            self._queue.put((topic, t_recv_ns, data, source), self._block, self._put_timeout)
         except queue.Full:
             self._count_drop(tick=False)
             return False
@@ -479,6 +484,7 @@ def open_recorder(
     label: str = "",
     now: datetime | None = None,
     clock: Clock | None = None,
+    block: bool = False,
 ) -> Recorder | NullRecorder:
     """The recorder the settings ask for (not started): a :class:`NullRecorder` when recording is
     disabled, else a :class:`Recorder` on a fresh ``recording_path`` (``-2``, ``-3``... appended
@@ -491,4 +497,4 @@ def open_recorder(
     while path.exists():
         path = base.with_name(f"{base.stem}-{n}.mcap")
         n += 1
-    return Recorder(path, settings, config=config, clock=clock, label=label)
+    return Recorder(path, settings, config=config, clock=clock, label=label, block=block)

@@ -80,12 +80,17 @@ class Daemon:
         self._recorder = recorder
         self._restart_delay = restart_delay_s
         self._on_tick_hook = on_tick
-        self.core = TickCore(cfg, perf_ns=time.perf_counter_ns, scenario_goals=scenario_goals)
+        self.core = TickCore(cfg, perf_ns=time.perf_counter_ns)
         period_ns = round(cfg.tick.period_ms * 1e6)
         self.scheduler = TickScheduler(period_ns, clock, waiter)
         self._vision: DatagramReceiver | None = None
         self._referee: DatagramReceiver | None = None
-        self._control: list[ControlCommand] = []
+        # A scenario's targets enter as goto commands at the first tick, so they are recorded
+        # on the control channel and a replay applies them exactly as the run did.
+        self._control: list[ControlCommand] = [
+            ControlCommand("goto", robot=rid, x=g.x, y=g.y, theta=g.theta)
+            for rid, g in sorted((scenario_goals or {}).items())
+        ]
         self._control_path = control_path or (
             default_socket_path(cfg.control.socket) if cfg.control.enabled else None
         )

@@ -80,7 +80,6 @@ class TickCore:
         cfg: Config,
         *,
         perf_ns: Callable[[], int] = lambda: 0,
-        scenario_goals: Mapping[int, Goal] | None = None,
         planner: PlanFn = plan,
     ) -> None:
         self._cfg = cfg
@@ -90,7 +89,8 @@ class TickCore:
         self.decoder = VisionDecoder(cfg.geometry, limits)
         self.referee_decoder = RefereeDecoder()
         self.tracker = Tracker(cfg.team, cfg.tracker, cfg.geometry)
-        self.goals = GoalBook(cfg.goals.formations, scenario_goals, cfg.team.keeper_id)
+        formations = cfg.goals.formations if cfg.goals.source == "formation" else {}
+        self.goals = GoalBook(formations, keeper_id=cfg.team.keeper_id)
         self.referee: RefereeState | None = None
         self._states: dict[int, PlannerState] = {}
         self._last_vision_ns: int | None = None

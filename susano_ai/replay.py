@@ -1,0 +1,221 @@
+"""Replay: run the same tick core on a recording's raw inputs, with the recording's clock.
+
+An MCAP recording made by the daemon holds every raw vision and referee datagram with its receive
+time, every live control command with the tick that applied it, every tick's time, and the config.
+Replaying feeds each tick exactly the inputs it had and compares what it decides with what was
+recorded (radio payload bytes and every planner decision, bit for bit). With ``--set`` overrides
+the same inputs show what a changed planner would have done.
+
+A league log file (``SSL_LOG_FILE``, ``.log`` or ``.log.gz``) has vision and referee packets with
+receive times: replay ticks through it on a 16 ms grid, which shows what this team AI would have
+commanded in that match.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .config import Config, config_from_dict
+from .logfile import LogReader
+from .recording.reader import RecordingReader, read_config
+from .recording.records import (
+    TOPIC_CONTROL,
+    TOPIC_REFEREE,
+    TOPIC_TICK,
+    TOPIC_VISION,
+    LinkStatus,
+    TickRecord,
+    proto_to_tick,
+    tick_to_proto,
+)
+from .recording.writer import TickRecorder
+from .service.goals import ControlCommand, ControlParseError, parse_control
+from .service.tick import TickCore, TickInputs, TickOutput
+
+LOG_VISION = 4
+LOG_REFEREE = 3
+
+
+@dataclass
+class ReplayResult:
+    ticks: int = 0
+    identical: int = 0
+    differences: list[str] = field(default_factory=list)  # the first few, for the report
+    complete_file: bool = True
+    source_error: str = ""
+    compared: bool = True  # False for league logs: there is no recorded decision to compare
+
+    @property
+    def all_identical(self) -> bool:
+        return self.compared and self.ticks > 0 and self.identical == self.ticks
+
+
+def is_league_log(path: Path) -> bool:
+    with path.open("rb") as fh:
+        head = fh.read(12)
+    return head == b"SSL_LOG_FILE" or head[:2] == b"\x1f\x8b"
+
+
+def recorded_config(path: Path) -> Config:
+    return config_from_dict(read_config(path), source=f"{path} (stored config)")
+
+
+def replay_recording(
+    path: Path,
+    cfg: Config,
+    recorder: TickRecorder | None = None,
+    *,
+    max_differences: int = 10,
+) -> ReplayResult:
+    """Re-run every recorded tick of an MCAP recording and compare it with the recording."""
+    reader = RecordingReader(path)
+    topics = [TOPIC_TICK, TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL]
+    ticks: list[TickRecord] = []
+    raw: list[tuple[int, int, str, bytes]] = []  # (time, order, topic, data)
+    recorded_decisions: list[list[bytes]] = []
+    for order, m in enumerate(reader.messages(topics)):
+        if m.message is None:
+            continue
+        if m.topic == TOPIC_TICK:
+            ticks.append(proto_to_tick(m.message))
+            recorded_decisions.append([d.SerializeToString() for d in m.message.decisions])
+        else:
+            raw.append((m.message.t_recv_ns, order, m.topic, bytes(m.message.data)))
+    raw.sort()
+    result = ReplayResult(complete_file=reader.report.complete, source_error=reader.report.error)
+    core = TickCore(cfg)
+    cursor = 0
+    for rec, decisions in zip(ticks, recorded_decisions, strict=True):
+        inputs, cursor = _inputs_until(raw, cursor, rec.t_ns)
+        out = core.step(rec.tick, rec.t_ns, inputs, shutdown=rec.safety == "shutdown")
+        mine = _record(out, rec)
+        result.ticks += 1
+        diff = _difference(rec, decisions, out, mine)
+        if diff is None:
+            result.identical += 1
+        elif len(result.differences) < max_differences:
+            result.differences.append(f"tick {rec.tick}: {diff}")
+        if recorder is not None:
+            for t_recv, data in inputs.vision:
+                recorder.record_datagram(TOPIC_VISION, t_recv, data, "vision")
+            for t_recv, data in inputs.referee:
+                recorder.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
+            for c in inputs.control:
+                recorder.record_datagram(TOPIC_CONTROL, rec.t_ns, _control_bytes(c), "control")
+            recorder.record_tick(mine)
+    return result
+
+
+def _inputs_until(
+    raw: Sequence[tuple[int, int, str, bytes]], cursor: int, t_ns: int
+) -> tuple[TickInputs, int]:
+    vision: list[tuple[int, bytes]] = []
+    referee: list[tuple[int, bytes]] = []
+    control: list[ControlCommand] = []
+    while cursor < len(raw) and raw[cursor][0] <= t_ns:
+        t, _, topic, data = raw[cursor]
+        cursor += 1
+        if topic == TOPIC_VISION:
+            vision.append((t, data))
+        elif topic == TOPIC_REFEREE:
+            referee.append((t, data))
+        else:
+            try:
+                control.append(parse_control(json.loads(data)))
+            except (ValueError, ControlParseError):
+                continue  # a damaged control record: the live daemon never applied it either
+    return TickInputs(vision=vision, referee=referee, control=control), cursor
+
+
+def _control_bytes(c: ControlCommand) -> bytes:
+    return json.dumps(c.to_json()).encode()
+
+
+def _record(out: TickOutput, like: TickRecord | None) -> TickRecord:
+    return TickRecord(
+        tick=out.tick,
+        t_ns=out.t_ns,
+        scheduled_ns=like.scheduled_ns if like else out.t_ns,
+        lateness_ns=like.lateness_ns if like else 0,
+        predict_ns=out.predict_ns,
+        vision_age_ns=out.vision_age_ns,
+        safety=out.safety,
+        referee_command=out.referee_command,
+        world=out.world,
+        decisions=out.decisions,
+        radio_frames=(out.payload,),
+        link=like.link if like else LinkStatus("replay", "replay", {}),
+        stage_ns=out.stage_ns,
+        counts=out.counts,
+        errors=out.errors,
+    )
+
+
+def _difference(
+    rec: TickRecord, decisions: list[bytes], out: TickOutput, mine: TickRecord
+) -> str | None:
+    if rec.safety != out.safety:
+        return f"safety {out.safety!r}, recorded {rec.safety!r}"
+    if rec.radio_frames and rec.radio_frames[0] != out.payload:
+        return "radio payload differs"
+    again = [d.SerializeToString() for d in tick_to_proto(mine).decisions]
+    if again != decisions:
+        ids = [d.robot_id for d in out.decisions]
+        return f"planner decisions differ (robots {ids})"
+    return None
+
+
+def replay_league_log(
+    path: Path,
+    cfg: Config,
+    recorder: TickRecorder | None = None,
+) -> tuple[ReplayResult, int]:
+    """Tick through a league log file on the configured period; returns (result, packets)."""
+    reader = LogReader(path)
+    period = round(cfg.tick.period_ms * 1e6)
+    core = TickCore(cfg)
+    result = ReplayResult(compared=False)
+    packets = 0
+    pending_v: list[tuple[int, bytes]] = []
+    pending_r: list[tuple[int, bytes]] = []
+    next_tick: int | None = None
+    index = 0
+    for t_ns, kind, data in _log_inputs(reader):
+        if next_tick is None:
+            next_tick = t_ns + period
+        while t_ns > next_tick:
+            out = core.step(index, next_tick, TickInputs(vision=pending_v, referee=pending_r))
+            _record_log_tick(recorder, out, pending_v, pending_r)
+            pending_v, pending_r = [], []
+            result.ticks += 1
+            index += 1
+            next_tick += period
+        (pending_v if kind == LOG_VISION else pending_r).append((t_ns, data))
+        packets += 1
+    result.complete_file = not reader.problem
+    result.source_error = reader.problem or ""
+    return result, packets
+
+
+def _log_inputs(reader: LogReader) -> Iterator[tuple[int, int, bytes]]:
+    for record in reader:
+        if record.type in (LOG_VISION, LOG_REFEREE):
+            yield record.t_ns, record.type, record.payload
+
+
+def _record_log_tick(
+    recorder: TickRecorder | None,
+    out: TickOutput,
+    vision: list[tuple[int, bytes]],
+    referee: list[tuple[int, bytes]],
+) -> None:
+    if recorder is None:
+        return
+    for t, d in vision:
+        recorder.record_datagram(TOPIC_VISION, t, d, "league-log")
+    for t, d in referee:
+        recorder.record_datagram(TOPIC_REFEREE, t, d, "league-log")
+    recorder.record_tick(_record(out, None))
