@@ -347,39 +347,49 @@ def guard_heading(
 def closing_cap(
     rx: float,
     ry: float,
-    hx: float,
-    hy: float,
+    directions: Sequence[tuple[float, float]],
     tx: float,
     ty: float,
     obstacles: Sequence[Obstacle],
     decel: float,
+    top_speed: float = 3.0,
 ) -> float:
-    """A speed cap (m/s) so that the robot could brake to rest before any R_CR circle that the
-    ray along (hx, hy) (the direction it is moving in) runs into: sqrt(2 decel L), L the distance
-    along the ray to the circle (m). Circles holding the target shrink as in ``avoid``; ``inf``
-    when the ray is free."""
+    """A speed cap (m/s) so that the robot could brake to rest before any R_CR circle that a ray
+    along one of the unit ``directions`` runs into: sqrt(2 decel L), L the distance along the
+    ray to the circle (m). Circles holding the target shrink as in ``avoid``; ``inf`` when every
+    ray is free."""
     if decel <= 0.0:
         return math.inf
-    cap = math.inf
-    k = 2.0 * decel * 0.001
+    sqrt = math.sqrt
+    # circles further than the braking distance from top speed cannot cap anything
+    horizon = top_speed * top_speed / (2.0 * decel) * 1000.0
+    shortest = horizon
     for ox, oy, r, _e, _id in obstacles:
         ux = ox - rx
         uy = oy - ry
-        along = ux * hx + uy * hy
-        if along <= 0.0:
+        reach = shortest + r
+        if ux * ux + uy * uy >= reach * reach:
             continue
-        across = ux * hy - uy * hx
-        if across >= r or across <= -r:
-            continue
-        qx = tx - ox
-        qy = ty - oy
-        q2 = qx * qx + qy * qy
-        if q2 < r * r:
-            r = max(math.sqrt(q2) - 1.0, 0.0)
+        shrunk = False
+        for hx, hy in directions:
+            along = ux * hx + uy * hy
+            if along <= 0.0 or along - r >= shortest:
+                continue
+            across = ux * hy - uy * hx
             if across >= r or across <= -r:
                 continue
-        entry = along - math.sqrt(r * r - across * across)
-        limit = math.sqrt(k * entry) if entry > 0.0 else 0.0
-        if limit < cap:
-            cap = limit
-    return cap
+            if not shrunk:
+                shrunk = True
+                qx = tx - ox
+                qy = ty - oy
+                q2 = qx * qx + qy * qy
+                if q2 < r * r:
+                    r = max(sqrt(q2) - 1.0, 0.0)
+                    if across >= r or across <= -r:
+                        continue
+            entry = along - sqrt(r * r - across * across)
+            if entry < shortest:
+                shortest = entry
+    if shortest >= horizon:
+        return math.inf
+    return sqrt(2.0 * decel * 0.001 * shortest) if shortest > 0.0 else 0.0

@@ -154,10 +154,19 @@ def plan(
     hy = math.sin(phi)
     obstacles.extend(virtuals)
     hx, hy = guard_heading(rx, ry, hx, hy, tx, ty, obstacles)
-    mx, my = hx, hy
+    directions = [(hx, hy)]
     if measured > 0.3:
+        # the velocity turns from where it points now to the heading: check both ends and the
+        # middle of that sweep
         mx, my = robot.vx / measured, robot.vy / measured
-    cap_c = closing_cap(rx, ry, mx, my, tx, ty, obstacles, settings.closing_decel)
+        directions.append((mx, my))
+        bx, by = mx + hx, my + hy
+        norm = math.hypot(bx, by)
+        if norm > 1e-6:
+            directions.append((bx / norm, by / norm))
+    cap_c = closing_cap(
+        rx, ry, directions, tx, ty, obstacles, settings.closing_decel, settings.sp_max
+    )
     sp_max = min(settings.sp_max, max(cap_d, cap_a), cap_t, cap_c, cap_rule)
     if av.waiting:
         sp_max = 0.0
