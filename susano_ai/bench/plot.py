@@ -88,7 +88,7 @@ def plot_run(scn: Scenario, result: RunResult, settings: PlannerSettings, path: 
             f"contacts {result.contacts}, side switches {result.side_switches}",
             fontsize=9,
         )
-        ax.legend(loc="upper right", fontsize=7)
+        ax.legend(loc="best", fontsize=7)
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out)
     finally:
