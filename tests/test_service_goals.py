@@ -79,3 +79,17 @@ def test_parse_control_never_lets_garbage_through(obj: dict[str, object]) -> Non
     assert cmd.verb in ("goto", "release", "halt", "resume", "status")
     if cmd.verb == "goto":
         assert 0 <= cmd.robot <= 15 and math.isfinite(cmd.x) and math.isfinite(cmd.y)
+
+
+def test_a_goto_may_say_who_is_keeper() -> None:
+    book = GoalBook({}, keeper_id=0)
+    book.apply(parse_control({"cmd": "goto", "robot": 0, "x": 1, "y": 2, "keeper": False}))
+    book.apply(parse_control({"cmd": "goto", "robot": 5, "x": 1, "y": 2}))
+    goals = book.goals([0, 5], None)
+    assert goals[0].keeper is False and goals[5].keeper is False
+    book.apply(parse_control({"cmd": "goto", "robot": 0, "x": 1, "y": 2}))
+    assert book.goals([0], None)[0].keeper is True
+    with pytest.raises(ControlParseError, match="keeper"):
+        parse_control({"cmd": "goto", "robot": 0, "x": 1, "y": 2, "keeper": 1})
+    cmd = parse_control({"cmd": "goto", "robot": 3, "x": 1, "y": 2, "keeper": True})
+    assert parse_control(cmd.to_json()) == cmd

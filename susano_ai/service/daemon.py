@@ -88,7 +88,7 @@ class Daemon:
         # A scenario's targets enter as goto commands at the first tick, so they are recorded
         # on the control channel and a replay applies them exactly as the run did.
         self._control: list[ControlCommand] = [
-            ControlCommand("goto", robot=rid, x=g.x, y=g.y, theta=g.theta)
+            ControlCommand("goto", robot=rid, x=g.x, y=g.y, theta=g.theta, keeper=g.keeper)
             for rid, g in sorted((scenario_goals or {}).items())
         ]
         self._control_path = control_path or (

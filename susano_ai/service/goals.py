@@ -25,6 +25,9 @@ class ControlCommand:
     x: float = 0.0
     y: float = 0.0
     theta: float | None = None
+    # goto only: whether the robot may enter its own defense area; None: it is the keeper when
+    # it is team.keeper_id (a scenario says so explicitly for each of its robots)
+    keeper: bool | None = None
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"cmd": self.verb}
@@ -34,6 +37,8 @@ class ControlCommand:
             out.update(x=self.x, y=self.y)
             if self.theta is not None:
                 out["theta"] = self.theta
+            if self.keeper is not None:
+                out["keeper"] = self.keeper
         return out
 
 
@@ -61,6 +66,9 @@ def parse_control(obj: object) -> ControlCommand:
             raise ControlParseError(f"{name} must be a finite number (mm)")
     if theta is not None and not _finite(theta):
         raise ControlParseError("theta must be a finite number (rad) or absent")
+    keeper = obj.get("keeper")
+    if keeper is not None and not isinstance(keeper, bool):
+        raise ControlParseError("keeper must be true, false or absent")
     assert isinstance(x, int | float) and isinstance(y, int | float)
     return ControlCommand(
         verb="goto",
@@ -68,6 +76,7 @@ def parse_control(obj: object) -> ControlCommand:
         x=float(x),
         y=float(y),
         theta=None if theta is None else float(theta),
+        keeper=keeper,
     )
 
 
@@ -124,7 +133,7 @@ class GoalBook:
         elif command.verb == "resume":
             self.halted = False
         elif command.verb == "goto":
-            keeper = command.robot == self._keeper
+            keeper = command.robot == self._keeper if command.keeper is None else command.keeper
             self._live[command.robot] = Goal(command.x, command.y, command.theta, keeper)
             self.halted = False
         elif command.verb == "release":
