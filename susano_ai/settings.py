@@ -232,7 +232,8 @@ class TickSettings:
     period_ms: float = rng(16.0, 1.0, 1000.0)
     # The world is predicted to tick time + this, to cover vision-to-wheel latency (ms).
     command_latency_ms: float = rng(16.0, 0.0, 500.0)
-    # Sleep until this long before the deadline, then spin (us). 0 disables spinning.
+    # The tick sleeps until a margin before its deadline, then spins (us). This is the starting
+    # margin; it then follows how late sleeps wake up (0.5 to 5 ms). 0: no spin, plain sleep.
     spin_us: float = rng(1500.0, 0.0, 20000.0)
 
 

@@ -59,3 +59,19 @@ async def test_missed_deadlines_are_skipped_never_run_twice() -> None:
     assert sched.stats.missed == 2
     assert sched.stats.overruns == 1
     assert seen[4].lateness_ns == 1_000_000
+
+
+def test_spin_margin_follows_how_late_sleeps_wake() -> None:
+    from susano_ai.service.scheduler import SpinWaiter
+
+    w = SpinWaiter(1_500_000, min_ns=500_000, max_ns=5_000_000, guard_ns=250_000, window=256)
+    for _ in range(256):
+        w._note(1_000_000)  # a quiet machine: sleeps wake 1 ms late
+    assert w.margin_ns == 1_250_000
+    for i in range(256):
+        w._note(3_000_000 if i % 50 == 0 else 1_000_000)  # a few wake-ups 3 ms late
+    assert w.margin_ns == 3_250_000
+    for _ in range(256):
+        w._note(9_000_000)
+    assert w.margin_ns == 5_000_000  # never more than max_ns
+    assert SpinWaiter(0).margin_ns == 0  # 0: plain sleep, no spin

@@ -15,6 +15,7 @@ import asyncio
 import json
 import math
 import multiprocessing
+import sys
 import tempfile
 import time
 from collections import defaultdict
@@ -22,9 +23,10 @@ from pathlib import Path
 from typing import Any
 
 from ..clock import MonotonicClock
-from ..config import CONFIG_DIR, load_config
+from ..config import CONFIG_DIR, Config, load_config
 from ..recording.records import LinkStatus, TickRecord
 from ..recording.writer import NullRecorder, Recorder, TickRecorder
+from ..service.app import SWITCH_INTERVAL_S
 from ..service.goals import ControlCommand
 from ..service.scheduler import SpinWaiter, TickScheduler, TickTiming
 from ..service.tick import TickCore, TickInputs
@@ -71,8 +73,10 @@ def _packets(seconds: float, field: Any) -> list[tuple[int, list[bytes]]]:
     return out
 
 
-async def _one_run(seconds: float, spin_us: float, record: bool, tmp: Path) -> dict[str, Any]:
-    cfg = load_config([CONFIG_DIR / "sim.toml"])
+async def _one_run(
+    cfg: Config, seconds: float, spin_us: float, record: bool, tmp: Path
+) -> dict[str, Any]:
+    sys.setswitchinterval(SWITCH_INTERVAL_S)  # as the daemon does (service/app.py)
     core = TickCore(cfg, perf_ns=time.perf_counter_ns)
     clock = MonotonicClock()
     waiter = SpinWaiter(round(spin_us * 1e3))
@@ -141,7 +145,7 @@ async def _one_run(seconds: float, spin_us: float, record: bool, tmp: Path) -> d
     cpu, wall = time.process_time() - mark[0], time.monotonic() - mark[1]
     await asyncio.to_thread(recorder.close)
     return {
-        "waiter": f"spin {spin_us:.0f} us" if spin_us > 0 else "asyncio.sleep",
+        "waiter": "adaptive spin" if spin_us > 0 else "asyncio.sleep",
         "ticks": len(lat),
         "lateness_us": {
             "p50": percentile(lat, 50) / 1e3,
@@ -156,6 +160,7 @@ async def _one_run(seconds: float, spin_us: float, record: bool, tmp: Path) -> d
         },
         "cpu_percent": 100.0 * cpu / wall,
         "spin_percent": 100.0 * (waiter.spin_ns_total - mark[2]) / 1e9 / wall,
+        "margin_us": waiter.margin_ns / 1e3,
         "robots_planned": max((len(d) for d in planned_counts), default=0),
     }
 
@@ -175,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             for spin in waiters:
                 for _ in range(args.runs):
-                    res = asyncio.run(_one_run(args.seconds, spin, args.record, Path(tmp)))
+                    res = asyncio.run(_one_run(cfg, args.seconds, spin, args.record, Path(tmp)))
                     res["load"] = bool(args.load)
                     res["record"] = bool(args.record)
                     results[spin].append(res)
@@ -217,6 +222,6 @@ def _print_run(res: dict[str, Any]) -> None:
         f"{res['waiter']:>14}: {res['ticks']} ticks, lateness p50 {lat['p50']:.1f} "
         f"p99 {lat['p99']:.1f} max {lat['max']:.1f} us, late {res['late']}, "
         f"missed {res['missed']}, cpu {res['cpu_percent']:.1f} % "
-        f"(spinning {res['spin_percent']:.1f} %)\n"
+        f"(spinning {res['spin_percent']:.1f} %, margin {res['margin_us']:.0f} us)\n"
         f"{'':>16}stage p50/p99 us: {stages}"
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import sys
 import time
 from collections.abc import Callable
 
@@ -21,6 +22,10 @@ from .scheduler import SpinWaiter
 
 log = structlog.get_logger("app")
 
+# The recorder's writer thread shares the GIL with the event loop. Python hands the GIL over
+# every 5 ms by default, long enough to make a tick late; 0.5 ms keeps the loop's wait short.
+SWITCH_INTERVAL_S = 0.0005
+
 
 def scenario_goals(name_or_path: str) -> dict[int, Goal]:
     """The own robots' targets of a scenario file, by robot id."""
@@ -38,6 +43,7 @@ async def serve(
     started: Callable[[Daemon, str], None] | None = None,
 ) -> int:
     """Run the daemon until SIGINT/SIGTERM or ``duration_s``; the recording is always finished."""
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     goals = None
     name = scenario or (cfg.goals.scenario if cfg.goals.source == "scenario" else "")
     if name:

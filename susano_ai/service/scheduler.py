@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections import deque
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -26,21 +27,55 @@ class Waiter(Protocol):
 
 
 class SpinWaiter:
-    """Sleep until ``spin_ns`` before the deadline, then spin with ``asyncio.sleep(0)``."""
+    """Sleep until a margin before the deadline, then spin with ``asyncio.sleep(0)``.
 
-    def __init__(self, spin_ns: int) -> None:
-        self._spin_ns = spin_ns
+    The margin adapts: it is the 99.5th percentile of how late the recent sleeps woke up, plus
+    ``guard_ns``, kept within [min_ns, max_ns] and starting at ``spin_ns`` (0: never spin, a
+    plain asyncio sleep to the deadline, for comparison). On a quiet machine a
+    sleep wakes about 1 ms late (epoll's millisecond timeout), on a busy or virtual one later;
+    the margin follows, so the spin costs only what the machine needs.
+    """
+
+    def __init__(
+        self,
+        spin_ns: int,
+        *,
+        min_ns: int = 500_000,
+        max_ns: int = 5_000_000,
+        guard_ns: int = 250_000,
+        window: int = 512,
+    ) -> None:
+        self._adaptive = spin_ns > 0
+        self._margin = max(min_ns, min(max_ns, spin_ns)) if self._adaptive else 0
+        self._min, self._max, self._guard = min_ns, max_ns, guard_ns
+        self._late: deque[int] = deque(maxlen=window)
+        self._sorted_every = max(1, window // 16)
+        self._count = 0
         self.spin_ns_total = 0  # time spent spinning, for the CPU cost report
 
+    @property
+    def margin_ns(self) -> int:
+        return self._margin
+
     async def wait_until(self, deadline_ns: int) -> None:
+        wake = deadline_ns - self._margin
         now = time.monotonic_ns()
-        sleep_ns = deadline_ns - self._spin_ns - now
-        if sleep_ns > 0:
-            await asyncio.sleep(sleep_ns / 1e9)
+        if wake > now:
+            await asyncio.sleep((wake - now) / 1e9)
+            if self._adaptive:
+                self._note(time.monotonic_ns() - wake)
         start = time.monotonic_ns()
         while time.monotonic_ns() < deadline_ns:  # noqa: ASYNC110 - a deliberate spin
             await asyncio.sleep(0)
         self.spin_ns_total += max(0, time.monotonic_ns() - start)
+
+    def _note(self, overshoot_ns: int) -> None:
+        self._late.append(overshoot_ns)
+        self._count += 1
+        if self._count % self._sorted_every == 0 and len(self._late) >= 32:
+            ordered = sorted(self._late)
+            p995 = ordered[min(len(ordered) - 1, int(0.995 * len(ordered)))]
+            self._margin = max(self._min, min(self._max, p995 + self._guard))
 
 
 class ManualWaiter:
