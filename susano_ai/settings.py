@@ -32,8 +32,11 @@ Side = Literal["negative", "positive"]
 class TeamSettings:
     """Who we are. ``side`` is the half of SSL-Vision's x axis that holds our own goal."""
 
+    # Our team colour, as the game controller assigned it.
     color: TeamColor
+    # Which half of SSL-Vision's x axis holds our goal; internally our goal is always at -x.
     side: Side
+    # The robot that may enter our defense area (the game controller's goalkeeper id).
     keeper_id: int = rng(0, 0, 15)
     # Robot ids this AI commands; empty means every own robot that vision sees.
     robot_ids: tuple[int, ...] = rng((), 0, 15)
@@ -45,12 +48,15 @@ class TeamSettings:
 class FieldSettings:
     """``profile`` names config/fields/NAME.toml. Vision geometry replaces it unless ``pin``."""
 
+    # A field profile under config/fields/ (div-a-2026, div-b-2026, div-a-2019) or a .toml path.
     profile: str = "div-a-2026"
+    # Keep the profile even when SSL-Vision sends geometry.
     pin: bool = False
 
 
 @dataclass(frozen=True)
 class VisionSettings:
+    # SSL-Vision multicast group and port (224.5.23.2:10006; grSim sends on 10020).
     group: str = "224.5.23.2"
     port: int = rng(10006, 1, 65535)
     # Address of the local interface to join the group on; 0.0.0.0 lets the kernel choose.
@@ -65,6 +71,7 @@ class VisionSettings:
 
 @dataclass(frozen=True)
 class RefereeSettings:
+    # Listen to the game controller (group and port as it sends, 224.5.23.1:10003).
     enabled: bool = True
     group: str = "224.5.23.1"
     port: int = rng(10003, 1, 65535)
@@ -98,20 +105,28 @@ class TrackerSettings:
 class PlannerSettings:
     """The paper's planner constants (section 2.2 and 3). Distances mm, speeds m/s."""
 
+    # Collision range R_CR and expanded circle E_CR around an obstacle (mm, section 3.1).
     r_cr: float = rng(250.0, 1.0, 2000.0)
     e_cr: float = rng(300.0, 1.0, 2000.0)
+    # Neighbours closer than this (centre to centre, mm) close the side between them.
     pass_width: float = rng(500.0, 0.0, 5000.0)
+    # Virtual obstacles +P/-P sit this far inside the penalty area's front corners (mm).
     virtual_obstacle_inset: float = rng(100.0, 0.0, 1000.0)
+    # Start speed SP0 (m/s), held for sp0_cycles ticks; SP_max, SP_min and SP_low of Eqs. 6-8 (m/s).
     sp0: float = rng(1.2, 0.0, 5.0)
     sp0_cycles: int = rng(5, 0, 100)
     sp_max: float = rng(3.0, 0.0, 6.0)
     sp_min: float = rng(0.01, 0.0, 1.0)
     sp_low: float = rng(0.03, 0.0, 1.0)
+    # Ramp steps per tick (Eq. 8, m/s): up, down, down at or below SP_low.
     dsp_up: float = rng(0.04, 0.0, 1.0)
     dsp_down: float = rng(0.04, 0.0, 1.0)
     dsp_down_low: float = rng(0.02, 0.0, 1.0)
+    # Under this distance to the target (mm) Eq. 6 gives way to the final approach; settled within
+    # settle_distance (mm).
     stop_distance: float = rng(60.0, 0.0, 1000.0)
     settle_distance: float = rng(20.0, 0.0, 500.0)
+    # Apply the Eq. 17-18 turning-radius cap.
     turning_cap: bool = True
     # Rotation toward the goal heading: proportional gain (1/s) and limit (rad/s).
     heading_gain: float = rng(4.0, 0.0, 100.0)
@@ -145,6 +160,7 @@ class RobotSettings:
     ``wheel_angles_deg[i]`` and rolls along (-sin, cos) of that angle (susano_ai.robot.kinematics).
     """
 
+    # Eq. 1: wheel mounting angles (degrees from forward) and wheel radius (mm).
     wheel_angles_deg: tuple[float, float, float, float] = (40.0, 140.0, 220.0, 320.0)
     wheel_radius_mm: float = rng(25.0, 1.0, 200.0)
     # Distance from the robot centre to each wheel contact point (mm).
@@ -201,6 +217,8 @@ RadioBackend = Literal["xbee", "sim", "grsim", "none"]
 
 @dataclass(frozen=True)
 class RadioSettings:
+    # xbee: the USB XBee; sim: the official simulation protocol; grsim: grSim's legacy port; none:
+    # send nothing.
     backend: RadioBackend = "xbee"
     # Serial device of the XBee; when ``port_file`` names a file, its content is used instead
     # (the embedded simulator writes its emulated XBee's pseudo-terminal path there).
@@ -229,6 +247,7 @@ class RadioSettings:
 
 @dataclass(frozen=True)
 class TickSettings:
+    # The tick period (ms): 16 in the paper.
     period_ms: float = rng(16.0, 1.0, 1000.0)
     # The world is predicted to tick time + this, to cover vision-to-wheel latency (ms).
     command_latency_ms: float = rng(16.0, 0.0, 500.0)
@@ -251,6 +270,8 @@ class SafetySettings:
 class GoalSettings:
     """Where robots go. ``source`` picks the goal source used at start."""
 
+    # formation: spots per game state below; scenario: the targets of goals.scenario; idle: only
+    # live commands.
     source: Literal["formation", "scenario", "idle"] = "formation"
     # A scenario file (same format as the benchmark's) when source = "scenario".
     scenario: str = ""
@@ -267,6 +288,7 @@ class ControlSettings:
 
 @dataclass(frozen=True)
 class RecordingSettings:
+    # Record every tick to MCAP files under dir (docs/recording.md).
     enabled: bool = True
     dir: Path = Path("recordings")
     # A chunk is closed and flushed at least this often (s).
@@ -280,13 +302,17 @@ class RecordingSettings:
 class SimSettings:
     """The embedded simulator (``susano-ai simulator``). Ports of 0 bind an ephemeral port."""
 
+    # Physics step (ms).
     physics_dt_ms: float = rng(1.0, 0.05, 10.0)
+    # Where the simulator sends SSL-Vision packets (loopback multicast by default).
     vision_group: str = "224.5.23.2"
     vision_port: int = rng(10006, 1, 65535)
     vision_interface: str = "127.0.0.1"
+    # Cameras (a grid over the field, overlapping by camera_overlap_mm) and their frame rate (Hz).
     cameras: int = rng(4, 1, 8)
     camera_hz: float = rng(60.0, 1.0, 200.0)
     camera_overlap_mm: float = rng(400.0, 0.0, 3000.0)
+    # Gaussian noise on detected positions (mm) and orientations (rad).
     noise_mm: float = rng(2.0, 0.0, 100.0)
     noise_rad: float = rng(0.01, 0.0, 1.0)
     # Vision packets are sent this long after their capture time (ms).
@@ -326,6 +352,7 @@ class SimSettings:
 
 @dataclass(frozen=True)
 class LogSettings:
+    # Log level of the structlog output.
     level: Literal["debug", "info", "warning", "error"] = "info"
     # auto: readable console output on a terminal, JSON lines otherwise.
     format: Literal["auto", "json", "console"] = "auto"
