@@ -24,7 +24,6 @@ from susano_ai.radio.emulator import RfPayload, XBeeEmulator
 from susano_ai.radio.payload import decode_frame
 from susano_ai.recording.reader import iter_ticks, scan
 from susano_ai.replay import recorded_config, replay_recording
-from susano_ai.service.control import send_control
 from susano_ai.stats import median
 from susano_ai.vision.multicast import free_udp_port
 from susano_ai.vision.publisher import FrameBuilder, Scene, VisionPublisher
@@ -230,11 +229,23 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
         try:
             await _wait_frames(r, 40, proc)
             # a live command in the middle of the run: it is recorded and replayed too
-            ctl = tmp_path / "ctl.sock"
-            answer = await asyncio.to_thread(
-                send_control, ctl, {"cmd": "goto", "robot": 1, "x": -500.0, "y": -500.0}
-            )
-            assert answer == {"ok": True}
+            ctl = f"control.socket={tmp_path / 'ctl.sock'}"
+            for args in (["goto", "1", "-500", "-500"], ["status"]):
+                cli = await asyncio.create_subprocess_exec(
+                    sys.executable,
+                    "-m",
+                    "susano_ai",
+                    *args,
+                    "--config",
+                    str(SIM),
+                    "--set",
+                    ctl,
+                    stdout=asyncio.subprocess.PIPE,
+                    stderr=asyncio.subprocess.PIPE,
+                )
+                said, complaint = await cli.communicate()
+                assert cli.returncode == 0, complaint.decode()
+            assert json.loads(said)["safety"] in ("ok", "vision_stale")
             await _wait_frames(r, 120, proc)
             proc.send_signal(signal.SIGTERM)
             async with asyncio.timeout(30):

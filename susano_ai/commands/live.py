@@ -21,7 +21,7 @@ def register(sub: Any) -> None:
         "goto",
         "send one robot to a position (running daemon)",
         "Send robot ROBOT to (X, Y) in the own frame (mm; our goal at negative x), with an\n"
-        "optional final heading THETA (rad). The goal holds until another goto, --release, or\n"
+        "optional final heading THETA (rad). The goal holds until another goto, `release`, or\n"
         "halt.\n\n"
         "example: susano-ai goto 3 -1500 200 --config config/sim.toml",
     )
@@ -29,8 +29,15 @@ def register(sub: Any) -> None:
     p.add_argument("x", type=float, help="target x, mm (own frame)")
     p.add_argument("y", type=float, help="target y, mm (own frame)")
     p.add_argument("theta", type=float, nargs="?", help="final heading, rad (optional)")
-    p.add_argument("--release", action="store_true", help="drop the live goal of ROBOT instead")
     p.set_defaults(func=_goto)
+    p = subparser(
+        sub,
+        "release",
+        "drop one robot's live goal (running daemon)",
+        "Drop the goal a goto gave ROBOT: it goes back to its formation spot or scenario target.",
+    )
+    p.add_argument("robot", type=int, help="robot id, 0-15")
+    p.set_defaults(func=_release)
     p = subparser(
         sub,
         "halt",
@@ -58,8 +65,6 @@ def _goto(args: argparse.Namespace) -> int:
     if not 0 <= args.robot <= 15:
         print("susano-ai goto: ROBOT must be an id from 0 to 15", file=sys.stderr)
         return 2
-    if args.release:
-        return _send(args, {"cmd": "release", "robot": args.robot})
     values = [args.x, args.y] + ([args.theta] if args.theta is not None else [])
     if not all(math.isfinite(v) for v in values):
         print("susano-ai goto: X, Y and THETA must be finite numbers", file=sys.stderr)
@@ -68,6 +73,13 @@ def _goto(args: argparse.Namespace) -> int:
     if args.theta is not None:
         req["theta"] = args.theta
     return _send(args, req)
+
+
+def _release(args: argparse.Namespace) -> int:
+    if not 0 <= args.robot <= 15:
+        print("susano-ai release: ROBOT must be an id from 0 to 15", file=sys.stderr)
+        return 2
+    return _send(args, {"cmd": "release", "robot": args.robot})
 
 
 def _send(args: argparse.Namespace, request: dict[str, Any]) -> int:
