@@ -20,22 +20,12 @@ from typing import Any
 from ..config import CONFIG_DIR, ConfigError
 from ..scenario import Scenario, load_scenarios
 from ..settings import PlannerSettings
+from ..stats import median, percentile
 from .harness import RunResult, SimParams, scenario_bound, simulate
 
 DEFAULT_SCENARIOS = CONFIG_DIR / "scenarios"
 MIN_CLEARANCE_MM = 200.0
 P99_TARGET_US = 100.0
-
-
-def percentile(values: list[float], q: float) -> float:
-    """The ``q`` quantile (0..1) of ``values`` by linear interpolation; nan when empty."""
-    if not values:
-        return math.nan
-    v = sorted(values)
-    pos = q * (len(v) - 1)
-    lo = math.floor(pos)
-    hi = min(lo + 1, len(v) - 1)
-    return v[lo] + (v[hi] - v[lo]) * (pos - lo)
 
 
 def run_planner_bench(
@@ -78,7 +68,7 @@ def metrics_row(res: RunResult, compute_us: list[float]) -> dict[str, Any]:
         "side_switches": res.side_switches,
         "final_distance_mm": round(res.final_distance_mm, 1),
         "compute_us_mean": round(sum(compute_us) / len(compute_us), 2) if compute_us else None,
-        "compute_us_p99": round(percentile(compute_us, 0.99), 2) if compute_us else None,
+        "compute_us_p99": round(percentile(compute_us, 99), 2) if compute_us else None,
         "compute_calls": len(compute_us),
         "obstacles": res.n_obstacles,
         "static": res.static,
@@ -104,7 +94,7 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "static_ok": ok_static,
         "contacts": sum(r["contacts"] for r in rows),
         "side_switches": sum(r["side_switches"] for r in rows),
-        "ratio_median": round(percentile(ratios, 0.5), 3) if ratios else None,
+        "ratio_median": round(median(ratios), 3) if ratios else None,
         "ratio_max": round(max(ratios), 3) if ratios else None,
         "compute_us_p99_11_obstacles": p99_11,
         "compute_ok": p99_11 is not None and p99_11 < P99_TARGET_US,

@@ -15,7 +15,6 @@ import argparse
 import asyncio
 import json
 import os
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -27,19 +26,15 @@ from ..radio.link import XBeeLink
 from ..radio.payload import encode_frame
 from ..radio.types import RobotCommand
 from ..settings import RadioSettings
+from ..stats import median, percentile
 
 TARGET_US = 50.0
 
 
-def _percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, max(0, round(q * (len(ordered) - 1))))]
-
-
 def _stats(values: list[float]) -> dict[str, float]:
     return {
-        "median": round(statistics.median(values), 2),
-        "p99": round(_percentile(values, 0.99), 2),
+        "median": round(median(values), 2),
+        "p99": round(percentile(values, 99), 2),
         "max": round(max(values), 2),
     }
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ from ..recording.records import TOPIC_VISION, LinkStatus, TickRecord, tick_to_pr
 from ..recording.scene import build_scene
 from ..recording.writer import Recorder
 from ..settings import RecordingSettings
+from ..stats import median, percentile
 from ..world import BallState, RobotState, WorldState
 
 _FIELD = FieldGeometry("div-a-2026", 12000.0, 9000.0, 1800.0, 180.0, 300.0, 600.0, 1800.0, 3600.0)
@@ -85,12 +85,10 @@ def bench_tick(i: int, robots: int = 11) -> TickRecord:
 
 
 def _summary(values_ns: list[int]) -> dict[str, float]:
-    ordered = sorted(values_ns)
-    p99 = ordered[min(len(ordered) - 1, round(0.99 * (len(ordered) - 1)))]
     return {
-        "median": round(statistics.median(ordered) / 1000.0, 2),
-        "p99": round(p99 / 1000.0, 2),
-        "max": round(ordered[-1] / 1000.0, 2),
+        "median": round(median(values_ns) / 1000.0, 2),
+        "p99": round(percentile(values_ns, 99) / 1000.0, 2),
+        "max": round(max(values_ns) / 1000.0, 2),
     }
 
 

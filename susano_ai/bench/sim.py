@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from dataclasses import replace
 
@@ -18,6 +17,7 @@ from ..commands import config_from_args
 from ..radio.payload import encode_frame
 from ..radio.types import RobotCommand
 from ..sim.core import SimulatorCore
+from ..stats import median, percentile
 
 TICK_NS = 16_000_000
 
@@ -30,11 +30,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--robots", type=int, default=11, help="robots per team, 1..11 (default 11)"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-
-
-def _percentile(values: list[float], q: float) -> float:
-    s = sorted(values)
-    return s[min(len(s) - 1, int(q * len(s)))]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,10 +63,10 @@ def run(args: argparse.Namespace) -> int:
         "robots": 2 * args.robots,
         "physics_dt_ms": config.sim.physics_dt_ms,
         "sim_seconds": round(core.t_ns * 1e-9, 3),
-        "rtf_median": round(statistics.median(rtf), 2) if rtf else None,
+        "rtf_median": round(median(rtf), 2) if rtf else None,
         "rtf_worst": round(min(rtf), 2) if rtf else None,
-        "step_us_median": round(statistics.median(step_s) * 1e6, 1),
-        "step_us_p99": round(_percentile(step_s, 0.99) * 1e6, 1),
+        "step_us_median": round(median(step_s) * 1e6, 1),
+        "step_us_p99": round(percentile(step_s, 99) * 1e6, 1),
         "contacts": len(core.contacts),
         "vision_packets": core.counters.vision_packets,
     }

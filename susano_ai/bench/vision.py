@@ -9,24 +9,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from pathlib import Path
 from typing import Any
 
 from ..config import CONFIG_DIR, REPO_ROOT, load_config
 from ..logfile import TYPE_VISION_2014, LogReader
+from ..stats import median, percentile
 from ..tracker import Tracker
 from ..vision.codec import VisionDecoder
 from ..vision.frames import CameraFrame
 
 CAPTURE = REPO_ROOT / "tests" / "data" / "grsim-divA-static-5s.log"
-
-
-def _percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    index = min(len(ordered) - 1, max(0, round(q * (len(ordered) - 1))))
-    return ordered[index]
 
 
 def run_vision_bench(path: str | Path | None = None, repeat: int = 5) -> dict[str, Any]:
@@ -63,13 +57,13 @@ def run_vision_bench(path: str | Path | None = None, repeat: int = 5) -> dict[st
         "passes": max(1, repeat),
         "rejected": rejected,
         "decode_track_us": {
-            "median": round(statistics.median(track_us), 2),
-            "p99": round(_percentile(track_us, 0.99), 2),
+            "median": round(median(track_us), 2),
+            "p99": round(percentile(track_us, 99), 2),
             "max": round(max(track_us), 2),
         },
         "predict_us": {
-            "median": round(statistics.median(predict_us), 2),
-            "p99": round(_percentile(predict_us, 0.99), 2),
+            "median": round(median(predict_us), 2),
+            "p99": round(percentile(predict_us, 99), 2),
         },
     }
 
