@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
 import dataclasses
-import signal
 import sys
 from pathlib import Path
 
 from ..config import Config, ConfigError
 from ..scenario import find_scenario
+from ..signals import stop_on_signals
 from ..sim.core import SimulatorCore
 from ..sim.setup import SimSetup, setup_from_scenario
 from ..sim.simulator import Simulator, unix_epoch_ns
@@ -78,31 +77,25 @@ def build_core(config: Config, scenario: str | None) -> SimulatorCore:
 
 
 async def _main(sim: Simulator, duration: float | None) -> None:
-    loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        with contextlib.suppress(NotImplementedError, RuntimeError):
-            loop.add_signal_handler(sig, sim.request_stop)
-    try:
-        await sim.start()
-        cfg = sim.sim
-        print(f"xbee: {sim.xbee_port} (written to {cfg.xbee_port_file})", flush=True)
-        print(
-            f"vision: {cfg.vision_group}:{cfg.vision_port} via {cfg.vision_interface}, "
-            f"{cfg.cameras} cameras at {cfg.camera_hz:g} Hz",
-            flush=True,
-        )
-        ports = sim.ports
-        print(
-            f"sim protocol on {cfg.host}: control {ports['control']}, blue {ports['blue']}, "
-            f"yellow {ports['yellow']}; own team {sim.core.own_color}; speed {sim.speed:g}x",
-            flush=True,
-        )
-        await sim.serve(duration)
-    finally:
-        await sim.stop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            with contextlib.suppress(NotImplementedError, RuntimeError):
-                loop.remove_signal_handler(sig)
+    with stop_on_signals(sim.request_stop):
+        try:
+            await sim.start()
+            cfg = sim.sim
+            print(f"xbee: {sim.xbee_port} (written to {cfg.xbee_port_file})", flush=True)
+            print(
+                f"vision: {cfg.vision_group}:{cfg.vision_port} via {cfg.vision_interface}, "
+                f"{cfg.cameras} cameras at {cfg.camera_hz:g} Hz",
+                flush=True,
+            )
+            ports = sim.ports
+            print(
+                f"sim protocol on {cfg.host}: control {ports['control']}, blue {ports['blue']}, "
+                f"yellow {ports['yellow']}; own team {sim.core.own_color}; speed {sim.speed:g}x",
+                flush=True,
+            )
+            await sim.serve(duration)
+        finally:
+            await sim.stop()
 
 
 def run(args: argparse.Namespace) -> int:

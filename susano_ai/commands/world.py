@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
 import json
 import math
-import signal
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -16,6 +14,7 @@ from typing import Any, TextIO
 from ..clock import Clock, MonotonicClock
 from ..config import CONFIG_DIR, Config
 from ..referee import RefereeDecoder
+from ..signals import stop_on_signals
 from ..tracker import Tracker, side_from_referee
 from ..vision.codec import DecoderLimits, VisionDecoder
 from ..vision.frames import CameraFrame
@@ -108,15 +107,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(args: argparse.Namespace, cfg: Config, stats: _Stats, out: TextIO) -> int:
+    stop = asyncio.Event()
+    with stop_on_signals(stop.set):
+        return await _watch(args, cfg, stats, out, stop)
+
+
+async def _watch(
+    args: argparse.Namespace, cfg: Config, stats: _Stats, out: TextIO, stop: asyncio.Event
+) -> int:
     clock = MonotonicClock()
     tracker = Tracker(cfg.team, cfg.tracker, cfg.geometry)
     vision = cfg.vision
     interface = "127.0.0.1" if args.demo else vision.interface
-    stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        with contextlib.suppress(NotImplementedError, RuntimeError):
-            loop.add_signal_handler(sig, stop.set)
     receiver = await DatagramReceiver.open(
         vision.group, vision.port, interface, clock, vision.queue_size
     )
