@@ -41,16 +41,27 @@ def summarize(
     tolerance_mm: float = 20.0,
     speed_tol: float = 0.05,
 ) -> list[RobotRun]:
-    """Per robot of ``targets``: reached = within ``tolerance_mm`` of its target and slower than
-    ``speed_tol`` at some tick (tracked state)."""
-    runs = {rid: RobotRun(rid, tgt) for rid, tgt in targets.items()}
+    """Per robot of ``targets``: reached = within ``tolerance_mm`` of its final target and slower
+    than ``speed_tol`` at some tick after that target was set (tracked state). The final target
+    is the last one the planner worked toward (a scenario script may change it during the run);
+    ``targets`` gives it for a robot that never got a decision."""
+    recs = [rec for rec in ticks if rec.world is not None]
+    final = dict(targets)
+    since: dict[int, int] = {}  # index of the tick from which the final target held
+    for i, rec in enumerate(recs):
+        for d in rec.decisions:
+            if d.robot_id not in final:
+                continue
+            goal = (d.target_x, d.target_y)
+            if d.robot_id not in since or math.dist(goal, final[d.robot_id]) > 1.0:
+                since[d.robot_id] = i
+            final[d.robot_id] = goal
+    runs = {rid: RobotRun(rid, final[rid]) for rid in targets}
     last: dict[int, tuple[float, float]] = {}
     sides: dict[int, set[int]] = {rid: set() for rid in targets}
-    t0: int | None = None
-    for rec in ticks:
-        if rec.world is None:
-            continue
-        t0 = rec.t_ns if t0 is None else t0
+    t0 = recs[0].t_ns if recs else 0
+    for i, rec in enumerate(recs):
+        assert rec.world is not None
         for robot in rec.world.own:
             run = runs.get(robot.id)
             if run is None:
@@ -62,7 +73,8 @@ def summarize(
             run.max_speed = max(run.max_speed, speed)
             err = math.dist((robot.x, robot.y), run.target)
             run.final_error_mm = err
-            if not run.reached and err <= tolerance_mm and speed < speed_tol:
+            settled = err <= tolerance_mm and speed < speed_tol
+            if not run.reached and settled and i >= since.get(robot.id, 0):
                 run.reached = True
                 run.time_s = (rec.t_ns - t0) / 1e9
             for opp in rec.world.opponents:

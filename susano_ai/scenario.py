@@ -54,6 +54,11 @@ class ScenarioRobot:
     start_theta: float = 0.0
     target_theta: float | None = None
     keeper: bool = False
+    # For the daemon's scenario script (the benchmark drives start -> target only): points
+    # visited in order before the target, each once the robot has settled on it; and timed
+    # targets (t_s after the start, x, y) that replace the robot's goal at that time.
+    waypoints: tuple[Point, ...] = ()
+    schedule: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,6 +202,7 @@ def _robot(item: Any, where: str, key: str, default_id: int) -> ScenarioRobot:
     if not isinstance(item, dict):
         raise ConfigError(f"{where}: {key}: expected a table")
     known = {"id", "start", "start_theta", "target", "target_theta", "keeper"}
+    known |= {"waypoints", "schedule"}
     _check_keys(item, known, where, key + ".")
     for required in ("start", "target"):
         if required not in item:
@@ -210,7 +216,26 @@ def _robot(item: Any, where: str, key: str, default_id: int) -> ScenarioRobot:
     keeper = item.get("keeper", False)
     if not isinstance(keeper, bool):
         raise ConfigError(f"{where}: {key}.keeper: expected true or false, got {keeper!r}")
-    return ScenarioRobot(rid, start, target, theta, target_theta, keeper)
+    raw = item.get("waypoints", [])
+    if not isinstance(raw, list):
+        raise ConfigError(f"{where}: {key}.waypoints: expected an array of [x, y] points")
+    waypoints = tuple(_point(w, where, f"{key}.waypoints[{i}]") for i, w in enumerate(raw))
+    raw = item.get("schedule", [])
+    if not isinstance(raw, list):
+        raise ConfigError(f"{where}: {key}.schedule: expected an array of [t_s, x, y]")
+    schedule = []
+    for i, entry in enumerate(raw):
+        if not isinstance(entry, list) or len(entry) != 3:
+            raise ConfigError(f"{where}: {key}.schedule[{i}]: expected [t_s, x, y]")
+        t = _num(entry[0], where, f"{key}.schedule[{i}][0]")
+        if not 0.0 <= t <= 3600.0:
+            raise ConfigError(f"{where}: {key}.schedule[{i}]: time {t} is not in [0, 3600] s")
+        x, y = _point(entry[1:], where, f"{key}.schedule[{i}]")
+        schedule.append((t, x, y))
+    schedule.sort()
+    return ScenarioRobot(
+        rid, start, target, theta, target_theta, keeper, waypoints, tuple(schedule)
+    )
 
 
 def _obstacle(item: Any, where: str, key: str, default_id: int) -> ScenarioObstacle:

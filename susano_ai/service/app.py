@@ -12,25 +12,19 @@ import structlog
 from ..clock import MonotonicClock
 from ..config import Config, ConfigError
 from ..logs import configure_logging
-from ..planner.types import Goal
 from ..radio.link import make_link
 from ..recording.records import TickRecord
 from ..recording.writer import open_recorder
 from ..scenario import find_scenario
 from .daemon import Daemon
 from .scheduler import SpinWaiter
+from .script import ScenarioScript
 
 log = structlog.get_logger("app")
 
 # The recorder's writer thread shares the GIL with the event loop. Python hands the GIL over
 # every 5 ms by default, long enough to make a tick late; 0.5 ms keeps the loop's wait short.
 SWITCH_INTERVAL_S = 0.0005
-
-
-def scenario_goals(name_or_path: str) -> dict[int, Goal]:
-    """The own robots' targets of a scenario file, by robot id."""
-    scenario = find_scenario(name_or_path)
-    return {r.id: Goal(r.target[0], r.target[1], r.target_theta, r.keeper) for r in scenario.robots}
 
 
 async def serve(
@@ -44,10 +38,10 @@ async def serve(
 ) -> int:
     """Run the daemon until SIGINT/SIGTERM or ``duration_s``; the recording is always finished."""
     sys.setswitchinterval(SWITCH_INTERVAL_S)
-    goals = None
     name = scenario or (cfg.goals.scenario if cfg.goals.source == "scenario" else "")
-    if name:
-        goals = scenario_goals(name)
+    if cfg.goals.source == "scenario" and not name:
+        raise ConfigError("goals.source is 'scenario' but goals.scenario names no scenario")
+    script = ScenarioScript(find_scenario(name)) if name else None
     clock = MonotonicClock()
     link = make_link(cfg.radio, cfg.team.color)
     recorder = open_recorder(cfg.recording, cfg.to_dict(), label=label, clock=clock)
@@ -60,7 +54,7 @@ async def serve(
         SpinWaiter(round(cfg.tick.spin_us * 1e3)),
         link,
         recorder,
-        scenario_goals=goals,
+        script=script,
         on_tick=on_tick,
     )
     if started is not None:

@@ -22,7 +22,6 @@ import structlog
 
 from ..clock import Clock
 from ..config import Config
-from ..planner.types import Goal
 from ..radio.link import RadioLink
 from ..recording.records import (
     TOPIC_CONTROL,
@@ -37,6 +36,7 @@ from ..vision.multicast import DatagramReceiver
 from .control import ControlServer, default_socket_path
 from .goals import ControlCommand
 from .scheduler import TickScheduler, TickTiming, Waiter
+from .script import ScenarioScript
 from .tick import TickCore, TickInputs
 
 log = structlog.get_logger("daemon")
@@ -69,7 +69,7 @@ class Daemon:
         link: RadioLink,
         recorder: TickRecorder,
         *,
-        scenario_goals: dict[int, Goal] | None = None,
+        script: ScenarioScript | None = None,
         control_path: Path | None = None,
         restart_delay_s: float = 0.5,
         on_tick: Callable[[TickRecord], None] | None = None,
@@ -85,12 +85,12 @@ class Daemon:
         self.scheduler = TickScheduler(period_ns, clock, waiter)
         self._vision: DatagramReceiver | None = None
         self._referee: DatagramReceiver | None = None
-        # A scenario's targets enter as goto commands at the first tick, so they are recorded
-        # on the control channel and a replay applies them exactly as the run did.
-        self._control: list[ControlCommand] = [
-            ControlCommand("goto", robot=rid, x=g.x, y=g.y, theta=g.theta, keeper=g.keeper)
-            for rid, g in sorted((scenario_goals or {}).items())
-        ]
+        # A scenario's targets enter as goto commands (the first at the first tick, the rest as
+        # the script advances), so they are recorded on the control channel and a replay
+        # applies them exactly as the run did.
+        self._script = script
+        self._control: list[ControlCommand] = script.start() if script is not None else []
+        self._t_first_ns: int | None = None
         self._control_path = control_path or (
             default_socket_path(cfg.control.socket) if cfg.control.enabled else None
         )
@@ -176,6 +176,10 @@ class Daemon:
             TickInputs(vision=vision, referee=referee, control=control),
             shutdown=stopping,
         )
+        if self._script is not None:
+            self._t_first_ns = now if self._t_first_ns is None else self._t_first_ns
+            elapsed_s = (now - self._t_first_ns) / 1e9
+            self._control.extend(self._script.step(elapsed_s, out.decisions))
         p0 = time.perf_counter_ns()
         self._link.send(out.commands, out.payload, now)
         p1 = time.perf_counter_ns()
