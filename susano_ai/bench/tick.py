@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from ..clock import MonotonicClock
-from ..config import CONFIG_DIR, Config, load_config
+from ..commands import config_from_args
+from ..config import Config
 from ..recording.records import LinkStatus, TickRecord
 from ..recording.writer import NullRecorder, Recorder, TickRecorder
 from ..service.app import SWITCH_INTERVAL_S
@@ -169,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds <= 0 or args.runs < 1:
         print("susano-ai bench tick: --seconds must be positive and --runs at least 1")
         return 2
-    cfg = load_config([CONFIG_DIR / "sim.toml"], list(args.overrides))
+    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
     waiters = [cfg.tick.spin_us] + ([0.0] if args.compare else [])
     load = None
     if args.load:

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from ..config import CONFIG_DIR, REPO_ROOT, load_config
+from ..commands import config_from_args
+from ..config import CONFIG_DIR, REPO_ROOT, Config, load_config
 from ..logfile import TYPE_VISION_2014, LogReader
 from ..stats import median, percentile
 from ..tracker import Tracker
@@ -23,9 +25,13 @@ from ..vision.frames import CameraFrame
 CAPTURE = REPO_ROOT / "tests" / "data" / "grsim-divA-static-5s.log"
 
 
-def run_vision_bench(path: str | Path | None = None, repeat: int = 5) -> dict[str, Any]:
-    """Time decode+track and predict per camera packet over ``repeat`` passes of the capture."""
-    cfg = load_config([CONFIG_DIR / "sim.toml"])
+def run_vision_bench(
+    path: str | Path | None = None, repeat: int = 5, cfg: Config | None = None
+) -> dict[str, Any]:
+    """Time decode+track and predict per camera packet over ``repeat`` passes of the capture,
+    with the tracker and field of ``cfg`` (default: config/sim.toml)."""
+    if cfg is None:
+        cfg = load_config([CONFIG_DIR / "sim.toml"])
     reader = LogReader(path or CAPTURE)
     packets = [(r.t_ns, r.payload) for r in reader if r.type == TYPE_VISION_2014]
     if not packets:
@@ -79,10 +85,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.repeat < 1:
+        print("susano-ai bench vision: --repeat must be at least 1", file=sys.stderr)
+        return 2
+    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
     try:
-        result = run_vision_bench(args.file, args.repeat)
+        result = run_vision_bench(args.file, args.repeat, cfg)
     except (OSError, ValueError) as exc:  # LogFileError is a ValueError
-        print(f"susano-ai bench vision: {exc}")
+        print(f"susano-ai bench vision: {exc}", file=sys.stderr)
         return 1
     if getattr(args, "json", False):
         print(json.dumps(result))
