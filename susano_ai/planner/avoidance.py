@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from ..field import Rect
 from .penalty import PenaltyZone, penalty_rule, segment_hits_rect
@@ -46,10 +46,10 @@ Obstacle = tuple[float, float, float, float, int]
 _WRAP_LIMIT = 0.95 * math.pi
 
 
-@dataclass(frozen=True, slots=True)
-class Avoidance:
+class Avoidance(NamedTuple):
     """The outcome of the avoidance rules for one tick. ``angle`` is the direction of travel
-    relative to the DPL (rad, + to the left); the TTP is in field coordinates."""
+    relative to the DPL (rad, + to the left); the TTP is in field coordinates. A NamedTuple:
+    built every tick."""
 
     blocker_id: int = -1
     side: int = 0
@@ -102,9 +102,7 @@ def avoid(
     allobs.extend(virtuals)
     best = -1
     best_entry = math.inf
-    i = -1
-    for ox, oy, r, _e, _id in allobs:
-        i += 1
+    for i, (ox, oy, r, _e, _id) in enumerate(allobs):
         ux = ox - rx
         uy = oy - ry
         xr = ux * c + uy * s
@@ -132,20 +130,8 @@ def avoid(
     if best < 0:
         return STRAIGHT
 
-    def local(m: int) -> tuple[float, float, float]:
-        """Obstacle ``m`` in the DPL frame, with its (possibly shrunk) E_CR radius."""
-        ox, oy, r, e, _ = allobs[m]
-        ux = ox - rx
-        uy = oy - ry
-        qx = tx - ox
-        qy = ty - oy
-        q2 = qx * qx + qy * qy
-        if q2 < r * r:
-            e = max(sqrt(q2) - 1.0, 0.0) + (e - r)
-        return ux * c + uy * s, uy * c - ux * s, e
-
-    bx, by, be = local(best)
     if best >= n_real:  # a virtual obstacle: pass it with its area on the inside of the turn
+        bx, by, be = _local(allobs[best], rx, ry, tx, ty, c, s)
         zone = zones[(best - n_real) // 2]
         gx = 1.0 if zone.own else -1.0  # the area's front faces +x (own) or -x (opponent)
         rise = (ty - ry) * gx
@@ -164,45 +150,91 @@ def avoid(
         return _result(rx, ry, c, s, vid, side, angle, lx, ly, inside, (vid,), "penalty area")
 
     members = _group(allobs, n_real, best, pass_width)
+    # the widest tangent on each side (Eq. 15 with E_CR; Eq. 16 for the blocker inside E_CR):
+    # the member, its angle and its DPL-frame circle (x, y, e, squared distance)
     left_a = -math.inf
     right_a = math.inf
     left_m = right_m = -1
-    loc: dict[int, tuple[float, float, float]] = {}
+    left_l = right_l = (0.0, 0.0, 0.0, 0.0)
+    asin = math.asin
+    atan2 = math.atan2
     for m in members:
-        xr, yr, e = loc[m] = local(m)
+        ox, oy, r, e, _ = allobs[m]
+        ux = ox - rx
+        uy = oy - ry
+        qx = tx - ox
+        qy = ty - oy
+        q2 = qx * qx + qy * qy
+        if q2 < r * r:
+            e = max(sqrt(q2) - 1.0, 0.0) + (e - r)
+        xr = ux * c + uy * s
+        yr = uy * c - ux * s
         d2 = xr * xr + yr * yr
         if d2 <= e * e:
             if m != best:
                 continue
-            la = math.atan2(yr + e, xr)  # Eq. 16 directions for the blocker
-            ra = math.atan2(yr - e, xr)
+            la = atan2(yr + e, xr)  # Eq. 16 directions for the blocker
+            ra = atan2(yr - e, xr)
         else:
-            t1 = math.asin(e / sqrt(d2))
-            t2 = math.atan2(yr, xr)
+            t1 = asin(e / sqrt(d2))
+            t2 = atan2(yr, xr)
             la = t2 + t1
             ra = t2 - t1
         if la > left_a:
             left_a = la
             left_m = m
+            left_l = (xr, yr, e, d2)
         if ra < right_a:
             right_a = ra
             right_m = m
-    ids = tuple(allobs[m][4] for m in members)
+            right_l = (xr, yr, e, d2)
+    if len(members) == 1:
+        ids: tuple[int, ...] = (allobs[best][4],)
+    else:
+        ids = tuple([allobs[m][4] for m in members])
     cand: dict[int, tuple[float, float, float, bool]] = {}
     notes: list[str] = []
-    for side, m in ((1, left_m), (-1, right_m)):
-        if m < 0:
+    for side, m, angle, (xr, yr, e, d2) in (
+        (1, left_m, left_a, left_l),
+        (-1, right_m, right_a, right_l),
+    ):
+        if m < 0 or abs(angle) > _WRAP_LIMIT:
             continue
-        xr, yr, e = loc[m]
-        angle, lx, ly, inside = _ttp(xr, yr, e, side)
-        if abs(angle) > _WRAP_LIMIT:
+        # the TTP of this member's circle (as ``_ttp``; the angle is the one found above)
+        if d2 <= e * e:
+            lx = xr
+            ly = yr + side * e
+            inside = True
+        else:
+            length = sqrt(d2 - e * e)
+            lx = length * math.cos(angle)
+            ly = length * math.sin(angle)
+            inside = False
+        ob = allobs[m]
+        ox = ob[0]
+        oy = ob[1]
+        if (
+            ox - play.x_min < e or play.x_max - ox < e or oy - play.y_min < e or play.y_max - oy < e
+        ) and _line_closes(ob, e, c, s, angle, side, play):
+            notes.append(f"{'left' if side > 0 else 'right'} closed by a field line")
             continue
         px = rx + lx * c - ly * s
         py = ry + lx * s + ly * c
-        if _line_closes(allobs[m], e, c, s, angle, side, play):
-            notes.append(f"{'left' if side > 0 else 'right'} closed by a field line")
-            continue
-        if any(segment_hits_rect(rx, ry, px, py, z) for z in zones):
+        hit = False
+        # the segment robot -> TTP: a rectangle its bounding box does not reach cannot be hit
+        lo_x, hi_x = (rx, px) if rx <= px else (px, rx)
+        lo_y, hi_y = (ry, py) if ry <= py else (py, ry)
+        for z in zones:
+            if (
+                hi_x > z.x_min
+                and lo_x < z.x_max
+                and hi_y > z.y_min
+                and lo_y < z.y_max
+                and segment_hits_rect(rx, ry, px, py, z)
+            ):
+                hit = True
+                break
+        if hit:
             notes.append(f"{'left' if side > 0 else 'right'} closed by a penalty area")
             continue
         cand[side] = (angle, lx, ly, inside and m == best)
@@ -223,6 +255,21 @@ def avoid(
     return _result(
         rx, ry, c, s, allobs[best][4], side, angle, lx, ly, inside, ids, "; ".join(notes)
     )
+
+
+def _local(
+    ob: Obstacle, rx: float, ry: float, tx: float, ty: float, c: float, s: float
+) -> tuple[float, float, float]:
+    """Obstacle ``ob`` in the DPL frame, with its (possibly shrunk) E_CR radius."""
+    ox, oy, r, e, _ = ob
+    ux = ox - rx
+    uy = oy - ry
+    qx = tx - ox
+    qy = ty - oy
+    q2 = qx * qx + qy * qy
+    if q2 < r * r:
+        e = max(math.sqrt(q2) - 1.0, 0.0) + (e - r)
+    return ux * c + uy * s, uy * c - ux * s, e
 
 
 def _ttp(xr: float, yr: float, e: float, side: int) -> tuple[float, float, float, bool]:
@@ -261,14 +308,28 @@ def _group(allobs: Sequence[Obstacle], n_real: int, start: int, pass_width: floa
     """The neighbour chain: real obstacles linked to ``start`` by centre distances < pass_width."""
     pw2 = pass_width * pass_width
     members = [start]
-    free = [j for j in range(n_real) if j != start]
-    k = 0
+    # the blocker's own neighbours, in one pass over the others
+    xi, yi = allobs[start][0], allobs[start][1]
+    free = []
+    for j in range(n_real):
+        if j == start:
+            continue
+        ob = allobs[j]
+        ox = ob[0]
+        oy = ob[1]
+        if (ox - xi) * (ox - xi) + (oy - yi) * (oy - yi) < pw2:
+            members.append(j)
+        else:
+            free.append(j)
+    k = 1
     while k < len(members) and free:
         xi, yi = allobs[members[k]][0], allobs[members[k]][1]
         k += 1
         rest = []
         for j in free:
-            ox, oy = allobs[j][0], allobs[j][1]
+            ob = allobs[j]
+            ox = ob[0]
+            oy = ob[1]
             if (ox - xi) * (ox - xi) + (oy - yi) * (oy - yi) < pw2:
                 members.append(j)
             else:
