@@ -33,10 +33,11 @@ from .recording.records import (
 )
 from .recording.writer import TickRecorder
 from .service.goals import ControlCommand, ControlParseError, parse_control
-from .service.tick import TickCore, TickInputs, TickOutput
+from .service.tick import TickCore, TickInputs, TickOutput, record_inputs
 
 LOG_VISION = 4
 LOG_REFEREE = 3
+REPLAY_LINK = LinkStatus("replay", "replay", {})
 
 
 @dataclass
@@ -91,7 +92,7 @@ def replay_recording(
     for rec, decisions in zip(ticks, recorded_decisions, strict=True):
         inputs, cursor = _inputs_until(raw, cursor, rec.t_ns)
         out = core.step(rec.tick, rec.t_ns, inputs, shutdown=rec.safety == "shutdown")
-        mine = _record(out, rec)
+        mine = out.record(rec.scheduled_ns, rec.lateness_ns, rec.link)
         result.ticks += 1
         diff = _difference(rec, decisions, out, mine)
         if diff is None:
@@ -99,12 +100,7 @@ def replay_recording(
         elif len(result.differences) < max_differences:
             result.differences.append(f"tick {rec.tick}: {diff}")
         if recorder is not None:
-            for t_recv, data in inputs.vision:
-                recorder.record_datagram(TOPIC_VISION, t_recv, data, "vision")
-            for t_recv, data in inputs.referee:
-                recorder.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
-            for c in inputs.control:
-                recorder.record_datagram(TOPIC_CONTROL, rec.t_ns, _control_bytes(c), "control")
+            record_inputs(recorder, inputs, rec.t_ns)
             recorder.record_tick(mine)
     return result
 
@@ -128,30 +124,6 @@ def _inputs_until(
             except (ValueError, ControlParseError):
                 continue  # a damaged control record: the live daemon never applied it either
     return TickInputs(vision=vision, referee=referee, control=control), cursor
-
-
-def _control_bytes(c: ControlCommand) -> bytes:
-    return json.dumps(c.to_json()).encode()
-
-
-def _record(out: TickOutput, like: TickRecord | None) -> TickRecord:
-    return TickRecord(
-        tick=out.tick,
-        t_ns=out.t_ns,
-        scheduled_ns=like.scheduled_ns if like else out.t_ns,
-        lateness_ns=like.lateness_ns if like else 0,
-        predict_ns=out.predict_ns,
-        vision_age_ns=out.vision_age_ns,
-        safety=out.safety,
-        referee_command=out.referee_command,
-        world=out.world,
-        decisions=out.decisions,
-        radio_frames=(out.payload,),
-        link=like.link if like else LinkStatus("replay", "replay", {}),
-        stage_ns=out.stage_ns,
-        counts=out.counts,
-        errors=out.errors,
-    )
 
 
 def _difference(
@@ -187,8 +159,11 @@ def replay_league_log(
         if next_tick is None:
             next_tick = t_ns + period
         while t_ns > next_tick:
-            out = core.step(index, next_tick, TickInputs(vision=pending_v, referee=pending_r))
-            _record_log_tick(recorder, out, pending_v, pending_r)
+            inputs = TickInputs(vision=pending_v, referee=pending_r)
+            out = core.step(index, next_tick, inputs)
+            if recorder is not None:
+                record_inputs(recorder, inputs, next_tick)
+                recorder.record_tick(out.record(next_tick, 0, REPLAY_LINK))
             pending_v, pending_r = [], []
             result.ticks += 1
             index += 1
@@ -204,18 +179,3 @@ def _log_inputs(reader: LogReader) -> Iterator[tuple[int, int, bytes]]:
     for record in reader:
         if record.type in (LOG_VISION, LOG_REFEREE):
             yield record.t_ns, record.type, record.payload
-
-
-def _record_log_tick(
-    recorder: TickRecorder | None,
-    out: TickOutput,
-    vision: list[tuple[int, bytes]],
-    referee: list[tuple[int, bytes]],
-) -> None:
-    if recorder is None:
-        return
-    for t, d in vision:
-        recorder.record_datagram(TOPIC_VISION, t, d, "league-log")
-    for t, d in referee:
-        recorder.record_datagram(TOPIC_REFEREE, t, d, "league-log")
-    recorder.record_tick(_record(out, None))

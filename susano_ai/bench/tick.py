@@ -25,14 +25,16 @@ from typing import Any
 from ..clock import MonotonicClock
 from ..commands import config_from_args
 from ..config import Config
-from ..recording.records import LinkStatus, TickRecord
+from ..recording.records import LinkStatus
 from ..recording.writer import NullRecorder, Recorder, TickRecorder
 from ..service.app import SWITCH_INTERVAL_S
 from ..service.goals import ControlCommand
 from ..service.scheduler import SpinWaiter, TickScheduler, TickTiming
-from ..service.tick import TickCore, TickInputs
+from ..service.tick import TickCore, TickInputs, record_inputs
 from ..stats import median, percentile
 from ..vision.publisher import FrameBuilder, Scene
+
+NO_LINK = LinkStatus("none", "disabled", {})
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -110,28 +112,11 @@ async def _one_run(
         while cursor < len(packets) and t_start + packets[cursor][0] <= now:
             due += [(t_start + packets[cursor][0], p) for p in packets[cursor][1]]
             cursor += 1
-        out = core.step(timing.index, now, TickInputs(vision=due, control=goals))
+        inputs = TickInputs(vision=due, control=goals)
         goals = []
-        rec = TickRecord(
-            tick=timing.index,
-            t_ns=now,
-            scheduled_ns=timing.deadline_ns,
-            lateness_ns=timing.lateness_ns,
-            predict_ns=out.predict_ns,
-            vision_age_ns=out.vision_age_ns,
-            safety=out.safety,
-            referee_command=out.referee_command,
-            world=out.world,
-            decisions=out.decisions,
-            radio_frames=(out.payload,),
-            link=LinkStatus("none", "disabled", {}),
-            stage_ns=out.stage_ns,
-            counts=out.counts,
-            errors=out.errors,
-        )
-        for t_recv, data in due:
-            recorder.record_datagram("/vision/raw", t_recv, data, "vision")
-        recorder.record_tick(rec)
+        out = core.step(timing.index, now, inputs)
+        record_inputs(recorder, inputs, now)
+        recorder.record_tick(out.record(timing.deadline_ns, timing.lateness_ns, NO_LINK))
         planned_counts.append(tuple(d.robot_id for d in out.decisions))
         if now >= warm_ns:
             if not lat:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import signal
 import time
 from collections.abc import Awaitable, Callable
@@ -24,9 +23,6 @@ from ..clock import Clock
 from ..config import Config
 from ..radio.link import RadioLink
 from ..recording.records import (
-    TOPIC_CONTROL,
-    TOPIC_REFEREE,
-    TOPIC_VISION,
     LinkStatus,
     TickRecord,
 )
@@ -37,7 +33,7 @@ from .control import ControlServer, default_socket_path
 from .goals import ControlCommand
 from .scheduler import TickScheduler, TickTiming, Waiter
 from .script import ScenarioScript
-from .tick import TickCore, TickInputs
+from .tick import TickCore, TickInputs, record_inputs
 
 log = structlog.get_logger("daemon")
 
@@ -170,12 +166,8 @@ class Daemon:
         vision = self._vision.drain() if self._vision is not None else []
         referee = self._referee.drain() if self._referee is not None else []
         control, self._control = self._control, []
-        out = self.core.step(
-            timing.index,
-            now,
-            TickInputs(vision=vision, referee=referee, control=control),
-            shutdown=stopping,
-        )
+        inputs = TickInputs(vision=vision, referee=referee, control=control)
+        out = self.core.step(timing.index, now, inputs, shutdown=stopping)
         if self._script is not None:
             self._t_first_ns = now if self._t_first_ns is None else self._t_first_ns
             elapsed_s = (now - self._t_first_ns) / 1e9
@@ -184,43 +176,24 @@ class Daemon:
         self._link.send(out.commands, out.payload, now)
         p1 = time.perf_counter_ns()
         rec = self._recorder
-        for t_recv, data in vision:
-            rec.record_datagram(TOPIC_VISION, t_recv, data, "vision")
-        for t_recv, data in referee:
-            rec.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
-        for command in control:
-            rec.record_datagram(
-                TOPIC_CONTROL, now, json.dumps(command.to_json()).encode(), "control"
-            )
+        record_inputs(rec, inputs, now)
         link = self._link.status()
-        edges = {f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()}
         sched = self.scheduler.stats
-        record = TickRecord(
-            tick=timing.index,
-            t_ns=now,
-            scheduled_ns=timing.deadline_ns,
-            lateness_ns=timing.lateness_ns,
-            predict_ns=out.predict_ns,
-            vision_age_ns=out.vision_age_ns,
-            safety=out.safety,
-            referee_command=out.referee_command,
-            world=out.world,
-            decisions=out.decisions,
-            radio_frames=(out.payload,),
-            link=LinkStatus(link.backend, link.state, dict(link.counters)),
-            stage_ns={**out.stage_ns, "send": p1 - p0},
+        record = out.record(
+            timing.deadline_ns,
+            timing.lateness_ns,
+            LinkStatus(link.backend, link.state, dict(link.counters)),
+            stage_ns={"send": p1 - p0},
             counts={
-                **out.counts,
-                **edges,
+                **{f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()},
                 "late_ticks": sched.late,
                 "missed_ticks": sched.missed,
                 "overruns": sched.overruns,
                 "vision_queue_dropped": self._vision.dropped if self._vision else 0,
             },
-            errors=out.errors
-            + tuple(
+            errors=[
                 f"{k}: {v.last_error}" for k, v in self.stats.edges.items() if v.state == "failed"
-            ),
+            ],
         )
         rec.record_tick(record)
         self.last_record = record

@@ -12,9 +12,11 @@ every robot to stop; a planner exception for one robot stops that robot and is r
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from ..config import Config
 from ..field import FieldGeometry
@@ -27,6 +29,11 @@ from ..recording.records import (
     SAFETY_OK,
     SAFETY_SHUTDOWN,
     SAFETY_VISION_STALE,
+    TOPIC_CONTROL,
+    TOPIC_REFEREE,
+    TOPIC_VISION,
+    LinkStatus,
+    TickRecord,
 )
 from ..referee import RefereeDecoder, RefereeState
 from ..settings import PlannerSettings
@@ -70,6 +77,53 @@ class TickOutput:
     counts: Mapping[str, int]
     errors: tuple[str, ...] = field(default=())
     new_errors: tuple[str, ...] = field(default=())  # errors not reported before (log these)
+
+    def record(
+        self,
+        scheduled_ns: int,
+        lateness_ns: int,
+        link: LinkStatus,
+        *,
+        stage_ns: Mapping[str, int] | None = None,
+        counts: Mapping[str, int] | None = None,
+        errors: Sequence[str] = (),
+    ) -> TickRecord:
+        """The tick record of this output; the edges add what only they know (the link, their
+        own stage times, counters and errors)."""
+        return TickRecord(
+            tick=self.tick,
+            t_ns=self.t_ns,
+            scheduled_ns=scheduled_ns,
+            lateness_ns=lateness_ns,
+            predict_ns=self.predict_ns,
+            vision_age_ns=self.vision_age_ns,
+            safety=self.safety,
+            referee_command=self.referee_command,
+            world=self.world,
+            decisions=self.decisions,
+            radio_frames=(self.payload,),
+            link=link,
+            stage_ns={**self.stage_ns, **(stage_ns or {})},
+            counts={**self.counts, **(counts or {})},
+            errors=self.errors + tuple(errors),
+        )
+
+
+class DatagramSink(Protocol):
+    def record_datagram(
+        self, topic: str, t_recv_ns: int, data: bytes, source: str = ""
+    ) -> bool: ...
+
+
+def record_inputs(sink: DatagramSink, inputs: TickInputs, t_ns: int) -> None:
+    """Hand a tick's raw inputs to the recorder: datagrams with their receive times, control
+    commands (as the JSON the control socket speaks) with the time of the tick that applied them."""
+    for t_recv, data in inputs.vision:
+        sink.record_datagram(TOPIC_VISION, t_recv, data, "vision")
+    for t_recv, data in inputs.referee:
+        sink.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
+    for command in inputs.control:
+        sink.record_datagram(TOPIC_CONTROL, t_ns, json.dumps(command.to_json()).encode(), "control")
 
 
 class TickCore:
