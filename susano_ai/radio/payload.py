@@ -131,10 +131,6 @@ def _robot_fields(command: RobotCommand) -> tuple[int, int, int, int, int]:
     )
 
 
-def _encode_robot(command: RobotCommand) -> bytes:
-    return _ROBOT.pack(*_robot_fields(command))
-
-
 # One struct per robot count: the whole frame body is packed in one call.
 _BODIES = tuple(struct.Struct("<BBHB" + "BhhhB" * count) for count in range(MAX_ROBOTS + 1))
 
