@@ -87,6 +87,12 @@ class Scenario:
     source: str = ""
 
     @property
+    def scripted(self) -> bool:
+        """Some robot has waypoints or timed targets: a script for the daemon (``susano-ai
+        sim``), not a start-to-target run the planner benchmark can measure."""
+        return any(r.waypoints or r.schedule for r in self.robots)
+
+    @property
     def robot(self) -> ScenarioRobot:
         """The primary robot (the first one), the one the benchmark measures."""
         return self.robots[0]

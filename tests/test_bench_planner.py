@@ -16,7 +16,7 @@ from susano_ai.scenario import SCENARIOS_DIR, load_scenarios
 from susano_ai.settings import PlannerSettings
 
 S = PlannerSettings()
-SCENARIOS = load_scenarios(SCENARIOS_DIR)
+SCENARIOS = [s for s in load_scenarios(SCENARIOS_DIR) if not s.scripted]  # scripts: sim only
 
 
 @pytest.mark.parametrize("scn", SCENARIOS, ids=[s.name for s in SCENARIOS])

@@ -291,3 +291,30 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
     )
     stdout, _ = await proc.communicate()
     assert proc.returncode == 0, stdout.decode()
+
+
+async def test_a_second_daemon_on_the_same_socket_is_refused(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        first = await asyncio.create_subprocess_exec(
+            *r.args("--label", "first"),
+            stdout=asyncio.subprocess.DEVNULL,
+            stderr=asyncio.subprocess.DEVNULL,
+        )
+        try:
+            await _wait_frames(r, 5, first)
+            second = await asyncio.create_subprocess_exec(
+                *r.args("--label", "second"),
+                stdout=asyncio.subprocess.PIPE,
+                stderr=asyncio.subprocess.PIPE,
+            )
+            async with asyncio.timeout(30):
+                _, err = await second.communicate()
+            assert second.returncode == 1
+            assert "another susano-ai daemon" in err.decode()
+            assert "Traceback" not in err.decode()
+            first.send_signal(signal.SIGTERM)
+            async with asyncio.timeout(30):
+                await first.wait()
+            assert first.returncode == 0
+        finally:
+            await _end(first)

@@ -128,6 +128,15 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"susano-ai bench planner: {exc}", file=sys.stderr)
         return 2
+    for scn in (s for s in scenarios if s.scripted):
+        print(
+            f"skipping {scn.name}: a scripted scenario (waypoints, schedule) is for sim",
+            file=sys.stderr,
+        )
+    scenarios = [s for s in scenarios if not s.scripted]
+    if not scenarios:
+        print("susano-ai bench planner: no start-to-target scenario to run", file=sys.stderr)
+        return 2
     results = run_planner_bench(scenarios, config.planner, SimParams(seed=args.seed), args.repeat)
     rows = [row for _, _, row in results]
     summ = summary(rows)

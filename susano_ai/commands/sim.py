@@ -88,6 +88,9 @@ def _sim(args: argparse.Namespace) -> int:
         return asyncio.run(_main(args, cfg, scenario))
     except KeyboardInterrupt:
         return 0
+    except OSError as exc:  # the control socket is taken, the recording dir is not writable...
+        print(f"susano-ai sim: {exc}", file=sys.stderr)
+        return 1
 
 
 async def _main(args: argparse.Namespace, cfg: Config, scenario: Scenario) -> int:

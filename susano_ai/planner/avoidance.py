@@ -122,7 +122,20 @@ def avoid(
         if entry < best_entry:
             best_entry = entry
             best = i
+    # the penalty rule needs the DPL to cross a side line of the keep-out rectangle: with sane
+    # coordinates (rounding far below 1 mm) a DPL whose bounding box stays more than 1 mm off
+    # the rectangle cannot
+    lo_x, hi_x = (rx, tx) if rx <= tx else (tx, rx)
+    lo_y, hi_y = (ry, ty) if ry <= ty else (ty, ry)
+    sane = -1e9 < lo_x and hi_x < 1e9 and -1e9 < lo_y and hi_y < 1e9
     for k, zone in enumerate(zones):
+        if sane and (
+            hi_x < zone.x_min - 1.0
+            or lo_x > zone.x_max + 1.0
+            or hi_y < zone.y_min - 1.0
+            or lo_y > zone.y_max + 1.0
+        ):
+            continue
         rule = penalty_rule(rx, ry, tx, ty, zone)
         if rule is not None and rule[0] * dist < best_entry:
             best_entry = rule[0] * dist

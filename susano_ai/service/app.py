@@ -81,5 +81,8 @@ def run_daemon(
     try:
         return asyncio.run(serve(cfg, duration_s=duration_s, label=label, scenario=scenario))
     except ConfigError as exc:
-        print(f"susano-ai: config error: {exc}")
+        print(f"susano-ai: config error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. the control socket is taken, the recording dir is not writable
+        print(f"susano-ai run: {exc}", file=sys.stderr)
+        return 1

@@ -9,8 +9,6 @@ delay, its state shows in every tick record, and the tick keeps running. The tic
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import signal
 import time
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
@@ -27,6 +25,7 @@ from ..recording.records import (
     TickRecord,
 )
 from ..recording.writer import TickRecorder
+from ..signals import stop_on_signals
 from ..stats import percentile
 from ..vision.multicast import DatagramReceiver
 from .control import ControlServer, default_socket_path
@@ -107,34 +106,21 @@ class Daemon:
 
     async def run(self) -> int:
         """Run until a stop is requested (SIGINT, SIGTERM, or ``request_stop``)."""
-        loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            with contextlib.suppress(NotImplementedError, RuntimeError):
-                loop.add_signal_handler(sig, self.request_stop)
-        control = None
-        if self._control_path is not None:
-            control = ControlServer(self._control_path, self.submit, self.status)
-            await control.start()
-            log.info("control socket", path=str(self._control_path))
-        try:
-            async with asyncio.TaskGroup() as tg:
-                edges = [tg.create_task(self._supervise("vision", self._vision_edge))]
-                if self.cfg.referee.enabled:
-                    edges.append(tg.create_task(self._supervise("referee", self._referee_edge)))
-                edges.append(tg.create_task(self._supervise("radio", self._link.run)))
+        with stop_on_signals(self.request_stop):
+            try:
+                control = None
+                if self._control_path is not None:
+                    control = ControlServer(self._control_path, self.submit, self.status)
+                    await control.start()
+                    log.info("control socket", path=str(self._control_path))
                 try:
-                    await self.scheduler.run(self._tick)
+                    await self._run_edges_and_ticks()
                 finally:
-                    for task in edges:
-                        task.cancel()
-        finally:
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                with contextlib.suppress(NotImplementedError, RuntimeError):
-                    loop.remove_signal_handler(sig)
-            if control is not None:
-                await control.close()
-            await self._link.close()
-            self._recorder.close()
+                    if control is not None:
+                        await control.close()
+            finally:
+                await self._link.close()
+                self._recorder.close()  # finishes the file: blocks, but the ticks are over
         log.info(
             "stopped",
             ticks=self.stats.ticks,
@@ -143,6 +129,18 @@ class Daemon:
             stop_frames=self.stats.stop_ticks_sent,
         )
         return 0
+
+    async def _run_edges_and_ticks(self) -> None:
+        async with asyncio.TaskGroup() as tg:
+            edges = [tg.create_task(self._supervise("vision", self._vision_edge))]
+            if self.cfg.referee.enabled:
+                edges.append(tg.create_task(self._supervise("referee", self._referee_edge)))
+            edges.append(tg.create_task(self._supervise("radio", self._link.run)))
+            try:
+                await self.scheduler.run(self._tick)
+            finally:
+                for task in edges:
+                    task.cancel()
 
     def status(self) -> dict[str, Any]:
         rec = self.last_record
