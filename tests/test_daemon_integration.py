@@ -95,6 +95,25 @@ async def _wait_frames(r: Rig, n: int, proc: asyncio.subprocess.Process) -> None
             await r.rf_event.wait()
 
 
+async def _cli(*args: str) -> tuple[int, str, str]:
+    """Run one susano-ai command to its end: (exit status, stdout, stderr)."""
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "susano_ai",
+        *args,
+        stdout=asyncio.subprocess.PIPE,
+        stderr=asyncio.subprocess.PIPE,
+    )
+    try:
+        async with asyncio.timeout(60):
+            out, err = await proc.communicate()
+    finally:
+        await _end(proc)
+    assert proc.returncode is not None
+    return proc.returncode, out.decode(), err.decode()
+
+
 async def _end(proc: asyncio.subprocess.Process) -> None:
     if proc.returncode is None:
         proc.kill()
@@ -203,20 +222,9 @@ async def test_sigkill_leaves_a_recording_readable_to_the_last_flush(tmp_path: P
 
 @pytest.mark.parametrize("bad", ["--duration=-1", "--set=vision.port=x"])
 async def test_run_refuses_bad_arguments(bad: str, tmp_path: Path) -> None:
-    proc = await asyncio.create_subprocess_exec(
-        sys.executable,
-        "-m",
-        "susano_ai",
-        "run",
-        "--config",
-        str(SIM),
-        bad,
-        stdout=asyncio.subprocess.PIPE,
-        stderr=asyncio.subprocess.PIPE,
-    )
-    _, err = await proc.communicate()
-    assert proc.returncode == 2
-    assert err.decode().count("\n") <= 3
+    code, _, err = await _cli("run", "--config", str(SIM), bad)
+    assert code == 2
+    assert err.count("\n") <= 3
 
 
 async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
@@ -231,20 +239,8 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
             # a live command in the middle of the run: it is recorded and replayed too
             ctl = f"control.socket={tmp_path / 'ctl.sock'}"
             for args in (["goto", "1", "-500", "-500"], ["status"]):
-                cli = await asyncio.create_subprocess_exec(
-                    sys.executable,
-                    "-m",
-                    "susano_ai",
-                    *args,
-                    "--config",
-                    str(SIM),
-                    "--set",
-                    ctl,
-                    stdout=asyncio.subprocess.PIPE,
-                    stderr=asyncio.subprocess.PIPE,
-                )
-                said, complaint = await cli.communicate()
-                assert cli.returncode == 0, complaint.decode()
+                code, said, complaint = await _cli(*args, "--config", str(SIM), "--set", ctl)
+                assert code == 0, complaint
             assert json.loads(said)["safety"] in ("ok", "vision_stale")
             await _wait_frames(r, 120, proc)
             proc.send_signal(signal.SIGTERM)
@@ -260,37 +256,15 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
     assert any(abs(d.target_x + 500.0) < 1.0 and abs(d.target_y + 500.0) < 1.0 for d in goals)
 
     out = tmp_path / "tuned.mcap"
-    proc = await asyncio.create_subprocess_exec(
-        sys.executable,
-        "-m",
-        "susano_ai",
-        "replay",
-        str(path),
-        "--check",
-        "--set",
-        "planner.sp0=0.5",
-        "--out",
-        str(out),
-        stdout=asyncio.subprocess.PIPE,
-        stderr=asyncio.subprocess.PIPE,
+    code, stdout, _ = await _cli(
+        "replay", str(path), "--check", "--set", "planner.sp0=0.5", "--out", str(out)
     )
-    stdout, _ = await proc.communicate()
-    assert proc.returncode == 1  # a changed planner decides differently: --check says so
-    assert "differs: tick" in stdout.decode()
+    assert code == 1  # a changed planner decides differently: --check says so
+    assert "differs: tick" in stdout
     assert scan(out).complete and len(list(iter_ticks(out))) == result.ticks
 
-    proc = await asyncio.create_subprocess_exec(
-        sys.executable,
-        "-m",
-        "susano_ai",
-        "replay",
-        str(path),
-        "--check",
-        stdout=asyncio.subprocess.PIPE,
-        stderr=asyncio.subprocess.PIPE,
-    )
-    stdout, _ = await proc.communicate()
-    assert proc.returncode == 0, stdout.decode()
+    code, stdout, _ = await _cli("replay", str(path), "--check")
+    assert code == 0, stdout
 
 
 async def test_a_second_daemon_on_the_same_socket_is_refused(tmp_path: Path) -> None:
