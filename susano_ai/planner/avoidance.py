@@ -127,7 +127,7 @@ def avoid(
     # the rectangle cannot
     lo_x, hi_x = (rx, tx) if rx <= tx else (tx, rx)
     lo_y, hi_y = (ry, ty) if ry <= ty else (ty, ry)
-    sane = -1e9 < lo_x and hi_x < 1e9 and -1e9 < lo_y and hi_y < 1e9
+    sane = -1e9 < lo_x <= hi_x < 1e9 and -1e9 < lo_y <= hi_y < 1e9
     for k, zone in enumerate(zones):
         if sane and (
             hi_x < zone.x_min - 1.0

@@ -55,15 +55,13 @@ def obstacles_for(
     ball when the rules keep robots away from it. Non-finite positions are skipped."""
     r = settings.r_cr
     e = settings.e_cr
-    inf = math.inf
-    # -inf < v < inf: finite (false for nan and the infinities)
+    isfinite = math.isfinite
     out: list[Obstacle] = [
-        (o.x, o.y, r, e, o.id) for o in world.opponents if -inf < o.x < inf and -inf < o.y < inf
+        (o.x, o.y, r, e, o.id) for o in world.opponents if isfinite(o.x) and isfinite(o.y)
     ]
     for o in world.own:
-        if o.id != robot_id and -inf < o.x < inf and -inf < o.y < inf:
+        if o.id != robot_id and isfinite(o.x) and isfinite(o.y):
             out.append((o.x, o.y, r, e, OWN_ID_OFFSET + o.id))
-    isfinite = math.isfinite
     ball = world.ball
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius
