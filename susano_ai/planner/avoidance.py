@@ -325,14 +325,11 @@ def _group(allobs: Sequence[Obstacle], n_real: int, start: int, pass_width: floa
     xi, yi = allobs[start][0], allobs[start][1]
     free = []
     for j in range(n_real):
-        if j == start:
-            continue
-        ob = allobs[j]
-        ox = ob[0]
-        oy = ob[1]
+        ox, oy, _r, _e, _id = allobs[j]
         if (ox - xi) * (ox - xi) + (oy - yi) * (oy - yi) < pw2:
-            members.append(j)
-        else:
+            if j != start:
+                members.append(j)
+        elif j != start:
             free.append(j)
     k = 1
     while k < len(members) and free:
@@ -385,13 +382,36 @@ def guard_heading(
     """Remove from the unit heading (hx, hy) its component toward the centre of every obstacle
     whose E_CR circle the robot is inside (never closer than the target is to that obstacle).
     Boxed in from all sides, the robot backs straight away from the nearest such obstacle."""
+    hx, hy, _ = guard_heading_near(rx, ry, hx, hy, tx, ty, obstacles, 0.0)
+    return hx, hy
+
+
+def guard_heading_near(
+    rx: float,
+    ry: float,
+    hx: float,
+    hy: float,
+    tx: float,
+    ty: float,
+    obstacles: Sequence[Obstacle],
+    horizon: float,
+) -> tuple[float, float, list[Obstacle]]:
+    """``guard_heading``, and in the same pass the obstacles (order kept) whose R_CR circle
+    comes within ``horizon`` of the robot: given ``closing_cap``'s braking horizon, they are
+    the only ones that can cap it (every other one fails its first test; a circle met before
+    only shrinks the reach of that test, and one the robot is inside caps at 0 anyway)."""
     nearest = math.inf
     away_x = away_y = 0.0
     touched = False
-    for ox, oy, _r, e, _id in obstacles:
+    near: list[Obstacle] = []
+    for ob in obstacles:
+        ox, oy, r, e, _id = ob
         ux = ox - rx
         uy = oy - ry
         d2 = ux * ux + uy * uy
+        reach = horizon + r
+        if d2 < reach * reach:
+            near.append(ob)
         if d2 >= e * e or d2 < 1e-12:
             continue
         qx = tx - ox
@@ -411,11 +431,17 @@ def guard_heading(
             hy -= dot * wy
             touched = True
     if not touched:
-        return hx, hy
+        return hx, hy, near
     norm = math.hypot(hx, hy)
     if norm < 0.2:
-        return away_x, away_y
-    return hx / norm, hy / norm
+        return away_x, away_y, near
+    return hx / norm, hy / norm, near
+
+
+def braking_horizon(decel: float, top_speed: float) -> float:
+    """The braking distance (mm) from ``top_speed`` (m/s) at ``decel`` (m/s^2, > 0): no circle
+    further than that from the robot can cap the speed in ``closing_cap``."""
+    return top_speed * top_speed / (2.0 * decel) * 1000.0
 
 
 def closing_cap(
@@ -436,7 +462,7 @@ def closing_cap(
         return math.inf
     sqrt = math.sqrt
     # circles further than the braking distance from top speed cannot cap anything
-    horizon = top_speed * top_speed / (2.0 * decel) * 1000.0
+    horizon = braking_horizon(decel, top_speed)
     shortest = horizon
     for ox, oy, r, _e, _id in obstacles:
         ux = ox - rx

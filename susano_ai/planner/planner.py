@@ -31,8 +31,9 @@ from .avoidance import (
     STRAIGHT,
     Obstacle,
     avoid,
+    braking_horizon,
     closing_cap,
-    guard_heading,
+    guard_heading_near,
     virtual_obstacles,
 )
 from .dpl import wrap_angle
@@ -153,7 +154,9 @@ def plan(
     hx = math.cos(phi)
     hy = math.sin(phi)
     obstacles.extend(virtuals)
-    hx, hy = guard_heading(rx, ry, hx, hy, tx, ty, obstacles)
+    decel = settings.closing_decel
+    horizon = braking_horizon(decel, settings.sp_max) if decel > 0.0 else 0.0
+    hx, hy, near = guard_heading_near(rx, ry, hx, hy, tx, ty, obstacles, horizon)
     directions = [(hx, hy)]
     if measured > 0.3:
         # the velocity turns from where it points now to the heading: check both ends and the
@@ -164,9 +167,7 @@ def plan(
         norm = math.hypot(bx, by)
         if norm > 1e-6:
             directions.append((bx / norm, by / norm))
-    cap_c = closing_cap(
-        rx, ry, directions, tx, ty, obstacles, settings.closing_decel, settings.sp_max
-    )
+    cap_c = closing_cap(rx, ry, directions, tx, ty, near, decel, settings.sp_max)
     sp_max = min(settings.sp_max, max(cap_d, cap_a), cap_t, cap_c, cap_rule)
     if av.waiting:
         sp_max = 0.0
