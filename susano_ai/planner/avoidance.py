@@ -265,9 +265,10 @@ def avoid(
     else:
         side = next(iter(cand))
     angle, lx, ly, inside = cand[side]
-    return _result(
-        rx, ry, c, s, allobs[best][4], side, angle, lx, ly, inside, ids, "; ".join(notes)
-    )
+    return Avoidance(
+        allobs[best][4], side, angle, rx + lx * c - ly * s, ry + lx * s + ly * c, inside, ids,
+        False, "; ".join(notes) if notes else "",
+    )  # fmt: skip
 
 
 def _local(
