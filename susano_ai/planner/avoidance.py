@@ -30,6 +30,10 @@ radius E_CR, id. Rules, in the order they are applied each tick:
    side the corner's outward diagonal points to, seen along the line to the virtual obstacle).
 7. ``guard_heading``: while the robot is inside an obstacle's E_CR circle, the component of the
    heading toward that obstacle's centre is removed (never closer than the target is).
+
+Speed (``susano-ai bench planner``): the shortcuts here only skip work whose outcome is known
+(a bounding box that misses a rectangle, a circle beyond the braking horizon, a TTP already found
+by the tangent sweep); tests/test_planner_perf.py checks them bit for bit against the plain rules.
 """
 
 from __future__ import annotations
