@@ -152,3 +152,16 @@ def test_shutdown_sends_stops() -> None:
     out = core.step(10, T0 + 10 * PERIOD, TickInputs(), shutdown=True)
     assert out.safety == "shutdown"
     assert all(c.stop for c in out.commands) and len(out.commands) == 6
+
+
+def test_a_failed_step_stops_everyone_and_reports_once() -> None:
+    core = TickCore(_cfg("team.robot_ids=[1, 2]"))
+    first = core.failed_step(0, T0, "tick: RuntimeError: x")
+    again = core.failed_step(1, T0 + PERIOD, "tick: RuntimeError: x")
+    assert first.safety == "halt" and [(c.id, c.stop) for c in first.commands] == [
+        (1, True),
+        (2, True),
+    ]
+    assert decode_frame(first.payload).seq + 1 == decode_frame(again.payload).seq
+    assert first.new_errors == ("tick: RuntimeError: x",) and again.new_errors == ()
+    assert again.counts["tick_errors"] == 2

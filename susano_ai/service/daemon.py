@@ -165,7 +165,11 @@ class Daemon:
         referee = self._referee.drain() if self._referee is not None else []
         control, self._control = self._control, []
         inputs = TickInputs(vision=vision, referee=referee, control=control)
-        out = self.core.step(timing.index, now, inputs, shutdown=stopping)
+        try:
+            out = self.core.step(timing.index, now, inputs, shutdown=stopping)
+        except Exception as exc:  # a bug, not bad input (that is rejected and counted)
+            error = f"tick: {type(exc).__name__}: {exc}"
+            out = self.core.failed_step(timing.index, now, error)
         if self._script is not None:
             self._t_first_ns = now if self._t_first_ns is None else self._t_first_ns
             elapsed_s = (now - self._t_first_ns) / 1e9

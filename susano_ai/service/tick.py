@@ -139,9 +139,12 @@ class TickCore:
         self._cfg = cfg
         self._perf = perf_ns
         self._plan = planner
-        limits = DecoderLimits(outside_margin_mm=cfg.vision.outside_margin_mm)
+        limits = DecoderLimits(
+            outside_margin_mm=cfg.vision.outside_margin_mm,
+            time_reset_frames=cfg.vision.time_reset_frames,
+        )
         self.decoder = VisionDecoder(cfg.geometry, limits)
-        self.referee_decoder = RefereeDecoder()
+        self.referee_decoder = RefereeDecoder(cfg.referee.time_reset_packets)
         self.tracker = Tracker(cfg.team, cfg.tracker, cfg.geometry)
         formations = cfg.goals.formations if cfg.goals.source == "formation" else {}
         self.goals = GoalBook(formations, keeper_id=cfg.team.keeper_id)
@@ -265,6 +268,32 @@ class TickCore:
         """A stop for every robot this AI has commanded or been told about."""
         return tuple(
             RobotCommand.halt(rid) for rid in sorted(self._known_ids)[:MAX_ROBOTS_PER_FRAME]
+        )
+
+    def failed_step(self, tick: int, t_ns: int, error: str) -> TickOutput:
+        """What a tick outputs when ``step`` itself raised: every robot stops (safety "halt"),
+        the error is in the record, and the next tick tries again."""
+        commands = self.stop_commands()
+        payload = encode_frame(self._seq, commands)
+        self._seq = (self._seq + 1) & 0xFFFF
+        self.counts["tick_errors"] += 1
+        new = () if error in self._reported else (error,)
+        self._reported.add(error)
+        return TickOutput(
+            tick=tick,
+            t_ns=t_ns,
+            predict_ns=t_ns,
+            safety=SAFETY_HALT,
+            referee_command=self.referee.command if self.referee is not None else "",
+            world=None,
+            decisions=(),
+            commands=commands,
+            payload=payload,
+            vision_age_ns=-1 if self._last_vision_ns is None else t_ns - self._last_vision_ns,
+            stage_ns={},
+            counts=dict(self.counts),
+            errors=(error,),
+            new_errors=new,
         )
 
     # -----------------------------------------------------------------------------------------
