@@ -238,9 +238,10 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
             await _wait_frames(r, 40, proc)
             # a live command in the middle of the run: it is recorded and replayed too
             ctl = f"control.socket={tmp_path / 'ctl.sock'}"
-            for args in (["goto", "1", "-500", "-500"], ["status"]):
+            for args in (["goto", "1", "-500", "-500"], ["halt"], ["resume"], ["status"]):
                 code, said, complaint = await _cli(*args, "--config", str(SIM), "--set", ctl)
                 assert code == 0, complaint
+                await _wait_frames(r, len(r.rf) + 15, proc)  # let the command act a while
             assert json.loads(said)["safety"] in ("ok", "vision_stale")
             await _wait_frames(r, 120, proc)
             proc.send_signal(signal.SIGTERM)
@@ -252,6 +253,9 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
     result = replay_recording(path, recorded_config(path))
     assert result.ticks >= 100
     assert result.all_identical, result.differences
+    halted = [t for t in iter_ticks(path) if t.safety == "halt"]
+    assert len(halted) >= 10  # between `halt` and `resume`: every robot told to stop
+    assert all(all(c.stop for c in decode_frame(t.radio_frames[0]).commands) for t in halted)
     goals = [d for t in iter_ticks(path) for d in t.decisions if d.robot_id == 1]
     assert any(abs(d.target_x + 500.0) < 1.0 and abs(d.target_y + 500.0) < 1.0 for d in goals)
 

@@ -38,27 +38,29 @@ def register(sub: Any) -> None:
     )
     p.add_argument("robot", type=int, help="robot id, 0-15")
     p.set_defaults(func=_release)
-    p = subparser(
-        sub,
+    for verb, help_text, description in _PLAIN:
+        p = subparser(sub, verb, help_text, description)
+        p.set_defaults(func=lambda args, verb=verb: _send(args, {"cmd": verb}))
+
+
+# Commands without arguments: (verb, one-line help, description).
+_PLAIN = (
+    (
         "halt",
         "stop every robot now (running daemon)",
         "Command every robot of a running daemon to stop, until `susano-ai resume` or a goto.",
-    )
-    p.set_defaults(func=lambda args: _send(args, {"cmd": "halt"}))
-    p = subparser(
-        sub,
+    ),
+    (
         "resume",
         "lift a halt (running daemon)",
         "Let a halted daemon's robots go back to their goals.",
-    )
-    p.set_defaults(func=lambda args: _send(args, {"cmd": "resume"}))
-    p = subparser(
-        sub,
+    ),
+    (
         "status",
         "print a running daemon's status as JSON",
         "Ask a running daemon for its status (ticks, lateness, safety state, robots, edges).",
-    )
-    p.set_defaults(func=lambda args: _send(args, {"cmd": "status"}))
+    ),
+)
 
 
 def _goto(args: argparse.Namespace) -> int:
