@@ -55,6 +55,17 @@ class Rig:
             out += ["--set", f"{key}={value}"]
         return out + list(extra)
 
+    async def start(
+        self, label: str, *, stdout: bool = False, stderr: bool = False
+    ) -> asyncio.subprocess.Process:
+        """The daemon under test, labelled; stdout/stderr piped when asked, else discarded."""
+        pipe, null = asyncio.subprocess.PIPE, asyncio.subprocess.DEVNULL
+        return await asyncio.create_subprocess_exec(
+            *self.args("--label", label),
+            stdout=pipe if stdout else null,
+            stderr=pipe if stderr else null,
+        )
+
 
 @contextlib.asynccontextmanager
 async def rig(tmp_path: Path) -> AsyncIterator[Rig]:
@@ -122,11 +133,7 @@ async def _end(proc: asyncio.subprocess.Process) -> None:
 
 async def test_daemon_runs_records_and_stops_cleanly(tmp_path: Path) -> None:
     async with rig(tmp_path) as r:
-        proc = await asyncio.create_subprocess_exec(
-            *r.args("--label", "e2e"),
-            stdout=asyncio.subprocess.PIPE,
-            stderr=asyncio.subprocess.PIPE,
-        )
+        proc = await r.start("e2e", stdout=True, stderr=True)
         try:
             await _wait_frames(r, 200, proc)  # about 3.2 s of ticks reached the radio
             proc.send_signal(signal.SIGTERM)
@@ -190,11 +197,7 @@ async def test_daemon_runs_records_and_stops_cleanly(tmp_path: Path) -> None:
 
 async def test_sigkill_leaves_a_recording_readable_to_the_last_flush(tmp_path: Path) -> None:
     async with rig(tmp_path) as r:
-        proc = await asyncio.create_subprocess_exec(
-            *r.args("--label", "killed"),
-            stdout=asyncio.subprocess.DEVNULL,
-            stderr=asyncio.subprocess.PIPE,
-        )
+        proc = await r.start("killed", stderr=True)
         try:
             assert proc.stderr is not None
             async with asyncio.timeout(60):
@@ -229,11 +232,7 @@ async def test_run_refuses_bad_arguments(bad: str, tmp_path: Path) -> None:
 
 async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
     async with rig(tmp_path) as r:
-        proc = await asyncio.create_subprocess_exec(
-            *r.args("--label", "replay"),
-            stdout=asyncio.subprocess.DEVNULL,
-            stderr=asyncio.subprocess.DEVNULL,
-        )
+        proc = await r.start("replay")
         try:
             await _wait_frames(r, 40, proc)
             # a live command in the middle of the run: it is recorded and replayed too
@@ -273,18 +272,10 @@ async def test_a_recording_replays_bit_for_bit(tmp_path: Path) -> None:
 
 async def test_a_second_daemon_on_the_same_socket_is_refused(tmp_path: Path) -> None:
     async with rig(tmp_path) as r:
-        first = await asyncio.create_subprocess_exec(
-            *r.args("--label", "first"),
-            stdout=asyncio.subprocess.DEVNULL,
-            stderr=asyncio.subprocess.DEVNULL,
-        )
+        first = await r.start("first")
         try:
             await _wait_frames(r, 5, first)
-            second = await asyncio.create_subprocess_exec(
-                *r.args("--label", "second"),
-                stdout=asyncio.subprocess.PIPE,
-                stderr=asyncio.subprocess.PIPE,
-            )
+            second = await r.start("second", stdout=True, stderr=True)
             async with asyncio.timeout(30):
                 _, err = await second.communicate()
             assert second.returncode == 1
