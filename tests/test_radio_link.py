@@ -205,7 +205,7 @@ async def test_tx_status_counts_cca_failures_and_missing_acks(
 
 
 async def test_unplug_during_a_burst_is_detected_at_once_and_the_link_comes_back(
-    rig_factory: Callable[..., object],
+    rig_factory: Callable[..., object], caplog: pytest.LogCaptureFixture
 ) -> None:
     rig: Rig = await rig_factory(1)  # type: ignore[misc]
     await rig.wait_state("open")
@@ -231,9 +231,11 @@ async def test_unplug_during_a_burst_is_detected_at_once_and_the_link_comes_back
         t_down = await rig.wait_state("down")
         sent_at_detection.append(seq)
         detail = rig.link.status().detail
-        # Detected by the failed read itself: no timeout is involved, so at most a tick or two
-        # went by (a timeout-based detection would need hundreds of them).
-        assert "port lost" in detail and "no data" in detail
+        # Detected by the failed read or the failed write itself (whichever the loop runs first):
+        # no timeout is involved, so at most a tick or two went by (a timeout-based detection
+        # would need hundreds of them).
+        assert "port lost" in detail
+        assert "no data" in detail or "write failed" in detail, detail
         assert seq - seq_at_unplug <= 3
         # The tick goes on and its frames are dropped, never queued.
         await until(lambda: rig.link.status().counters.get("dropped_down", 0) >= 20)
@@ -253,11 +255,50 @@ async def test_unplug_during_a_burst_is_detected_at_once_and_the_link_comes_back
             await burst
     c = rig.link.status().counters
     assert c["losses"] == 1 and c["opens"] == 2
+    # A failed write reaches the link as a counted transport error, not an asyncio traceback.
+    assert not [r for r in caplog.records if r.name == "asyncio" and r.levelname == "ERROR"]
     detect_ms = (t_down - t_unplug) * 1e3
     back_ms = (t_open - t_replug) * 1e3
     print(f"unplug detected in {detect_ms:.2f} ms, back {back_ms:.1f} ms after the replug")
     assert detect_ms < 1000  # measured ~0.2 ms; only a sanity bound on a noisy machine
     assert back_ms < 3000  # measured ~50-100 ms (backoff wakes when the port reappears)
+
+
+async def test_transport_errors_of_its_own_port_are_counted_and_others_pass_on(
+    rig_factory: Callable[..., object],
+) -> None:
+    """pyserial-asyncio reports a failed write to the loop's exception handler before it calls
+    ``connection_lost``; the link takes those reports for its own port while ``run()`` lasts, and
+    hands everything else to the handler that was installed before it."""
+    loop = asyncio.get_running_loop()
+    seen: list[dict[str, object]] = []
+    loop.set_exception_handler(lambda _loop, context: seen.append(context))
+    try:
+        rig: Rig = await rig_factory(1)  # type: ignore[misc]
+        await rig.wait_state("open")
+        proto = rig.link._proto
+        assert proto is not None
+        error = OSError(5, "Input/output error")
+        loop.call_exception_handler(
+            {"message": "Fatal write error", "exception": error, "protocol": proto}
+        )
+        assert rig.link.status().counters["transport_errors"] == 1 and seen == []
+        bug = {
+            "message": "protocol.resume_writing() failed",
+            "exception": KeyError("x"),
+            "protocol": proto,
+        }
+        loop.call_exception_handler(bug)
+        other = {"message": "someone else's", "exception": error}
+        loop.call_exception_handler(other)
+        assert seen == [bug, other]
+        await rig.link.close()
+        async with asyncio.timeout(GUARD_S):
+            await rig.task
+        loop.call_exception_handler(other)  # run() ended: the previous handler is back
+        assert seen == [bug, other, other]
+    finally:
+        loop.set_exception_handler(None)
 
 
 async def test_refuses_a_module_in_the_other_api_mode(rig_factory: Callable[..., object]) -> None:

@@ -29,6 +29,7 @@ from susano_ai.radio.types import RobotCommand
 from susano_ai.settings import RadioSettings
 
 LinkState = str  # "open", "opening", "down", "disabled"
+_ExceptionHandler = Callable[[asyncio.AbstractEventLoop, dict[str, Any]], object]
 
 IDENTITY_COMMANDS = ("AP", "HV", "VR", "MY", "CH", "ID")
 
@@ -267,6 +268,38 @@ class XBeeLink:
 
     async def run(self) -> None:
         self._close_event = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        previous = loop.get_exception_handler()
+        loop.set_exception_handler(self._exception_handler(previous))
+        try:
+            await self._run()
+        finally:
+            loop.set_exception_handler(previous)
+
+    def _exception_handler(self, previous: _ExceptionHandler | None) -> _ExceptionHandler:
+        """Take pyserial-asyncio's "Fatal read/write error" reports for this link's own port.
+
+        The transport reports a failed read or write to the loop's exception handler (a logged
+        traceback) and then calls ``connection_lost``, where the link logs "xbee port lost" and
+        reopens. An unplugged XBee is an expected event, so those reports are counted here
+        instead; every other report goes on to the handler that was there before."""
+
+        def handle(loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
+            proto = context.get("protocol")
+            exc = context.get("exception")
+            mine = isinstance(proto, _SerialProtocol) and proto.link is self
+            if mine and isinstance(exc, OSError | serial.SerialException):
+                self._counters["transport_errors"] += 1
+                return
+            if previous is not None:
+                previous(loop, context)
+            else:
+                loop.default_exception_handler(context)
+
+        return handle
+
+    async def _run(self) -> None:
+        assert self._close_event is not None
         delay = self.settings.reopen_min_s
         while not self._closed:
             path = self.port_path()
