@@ -254,6 +254,9 @@ class TickSettings:
     # The tick sleeps until a margin before its deadline, then spins (us). This is the starting
     # margin; it then follows how late sleeps wake up (0.5 to 5 ms). 0: no spin, plain sleep.
     spin_us: float = rng(1500.0, 0.0, 20000.0)
+    # Run Python's garbage collector between ticks (after a tick's work) instead of whenever it
+    # triggers, where a 1-2 ms pass makes a tick late. false: CPython's automatic collection.
+    gc_between_ticks: bool = True
 
 
 @dataclass(frozen=True)

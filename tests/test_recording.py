@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from collections.abc import Iterator
 from datetime import datetime
@@ -54,7 +55,13 @@ from susano_ai.recording.records import (
     tick_to_proto,
 )
 from susano_ai.recording.scene import FRAME_ID, build_scene
-from susano_ai.recording.writer import NullRecorder, Recorder, open_recorder, recording_path
+from susano_ai.recording.writer import (
+    WRITER_NICE,
+    NullRecorder,
+    Recorder,
+    open_recorder,
+    recording_path,
+)
 from susano_ai.settings import RecordingSettings
 from susano_ai.world import BallState, RobotState, WorldState
 
@@ -517,6 +524,19 @@ def test_lifecycle_rules(tmp_path: Path) -> None:
         Recorder(path, rec_settings(tmp_path)).start()
     with pytest.raises(ValueError, match="datagram topic"):
         r.record_datagram("/tick", 1, b"")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="per-thread niceness is Linux's")
+def test_the_writer_thread_runs_at_a_lower_priority_than_the_loop(tmp_path: Path) -> None:
+    r = Recorder(tmp_path / "nice.mcap", rec_settings(tmp_path))
+    r.start()
+    try:
+        tid = r.writer_thread_id
+        assert tid is not None and tid != threading.get_native_id()
+        loop_nice = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        assert os.getpriority(os.PRIO_PROCESS, tid) == min(19, loop_nice + WRITER_NICE)
+    finally:
+        r.close()
 
 
 def test_empty_started_file_is_valid(tmp_path: Path) -> None:

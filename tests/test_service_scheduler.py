@@ -75,3 +75,25 @@ def test_spin_margin_follows_how_late_sleeps_wake() -> None:
         w._note(9_000_000)
     assert w.margin_ns == 5_000_000  # never more than max_ns
     assert SpinWaiter(0).margin_ns == 0  # 0: plain sleep, no spin
+
+
+async def test_between_ticks_runs_after_each_tick_and_before_the_next_wait() -> None:
+    clock = ManualClock(1_000_000_000)
+    events: list[str] = []
+
+    class Recording(ManualWaiter):
+        async def wait_until(self, deadline_ns: int) -> None:
+            events.append("wait")
+            await super().wait_until(deadline_ns)
+
+    sched = TickScheduler(
+        PERIOD, clock, Recording(clock), between_ticks=lambda: events.append("between")
+    )
+
+    async def on_tick(t: TickTiming) -> bool:
+        events.append(f"tick {t.index}")
+        return t.index < 2
+
+    await sched.run(on_tick, start_ns=2_000_000_000)
+    # Not after the last tick: the loop ends there.
+    assert events == ["wait", "tick 0", "between", "wait", "tick 1", "between", "wait", "tick 2"]

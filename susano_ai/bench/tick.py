@@ -6,6 +6,11 @@ not counted) and, with ``--record``, the real MCAP recorder writing to a tempora
 ``--load`` keeps the other core busy with a spinning process; ``--compare`` also runs a plain
 ``asyncio.sleep`` waiter (no spin) to show what spinning buys. Reported per run and as the median
 over runs: lateness p50 / p99 / max, late ticks, each stage's p50 / p99, and CPU use.
+
+Stalls (ticks over 1 ms late) are set against what the program cannot control: first a bare
+clock-reading loop measures the machine's own gaps (the floor), then each stall is checked
+against the run-queue wait and host steal Linux reports for it, and the garbage collector's
+passes (run between ticks, :mod:`susano_ai.service.gcpace`) are counted and timed.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import asyncio
 import json
 import math
 import multiprocessing
+import os
 import sys
 import tempfile
 import time
@@ -28,6 +34,7 @@ from ..config import Config
 from ..recording.records import LinkStatus
 from ..recording.writer import NullRecorder, Recorder, TickRecorder
 from ..service.app import SWITCH_INTERVAL_S
+from ..service.gcpace import GcPacer
 from ..service.goals import ControlCommand
 from ..service.scheduler import SpinWaiter, TickScheduler, TickTiming
 from ..service.tick import TickCore, TickInputs, record_inputs
@@ -46,6 +53,61 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--compare", action="store_true", help="also run plain asyncio.sleep (no spin)"
     )
     parser.add_argument("--json", action="store_true", help="one JSON line per run + summary")
+
+
+STALL_NS = 1_000_000  # a tick this late counts as a stall and gets explained, or not
+
+
+class _OsWaits:
+    """What Linux says this process lost, in ns: time runnable but waiting for a CPU of the
+    guest (``/proc/self/schedstat``, the loop's thread) and time the host took from the whole
+    virtual machine (steal, ``/proc/stat``, all CPUs, in 10 ms steps). No waiter can hide
+    either, so each stall is set against them. ``sample()`` is None where they are not told."""
+
+    def __init__(self) -> None:
+        self._tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        try:
+            self._sched = open("/proc/self/schedstat", "rb")  # noqa: SIM115 - kept open, seeked
+            self._stat = open("/proc/stat", "rb")  # noqa: SIM115
+        except OSError:
+            self._sched = self._stat = None  # type: ignore[assignment]
+
+    def sample(self) -> tuple[int, int] | None:
+        if self._sched is None:
+            return None
+        try:
+            self._sched.seek(0)
+            self._stat.seek(0)
+            runqueue = int(self._sched.read().split()[1])
+            steal = int(self._stat.readline().split()[8]) * 1_000_000_000 // self._tick
+        except (OSError, ValueError, IndexError):
+            return None
+        return runqueue, steal
+
+    def close(self) -> None:
+        for f in (self._sched, self._stat):
+            if f is not None:
+                f.close()
+
+
+def _machine_gaps(seconds: float) -> dict[str, float]:
+    """The machine's own floor: a bare loop reading the clock, with no Python work to speak of,
+    no allocation and no waiting. Every gap in it is time the OS or the host took; a tick loop
+    cannot be steadier than this."""
+    gaps: list[int] = []
+    now = time.monotonic_ns
+    prev = now()
+    end = prev + round(seconds * 1e9)
+    while prev < end:
+        t = now()
+        if t - prev > STALL_NS // 2:
+            gaps.append(t - prev)
+        prev = t
+    return {
+        "seconds": seconds,
+        "gaps_over_1ms": sum(1 for g in gaps if g > STALL_NS),
+        "max_gap_us": max(gaps, default=0) / 1e3,
+    }
 
 
 def _spin_forever() -> None:  # the --load process
@@ -83,7 +145,10 @@ async def _one_run(
     core = TickCore(cfg, perf_ns=time.perf_counter_ns)
     clock = MonotonicClock()
     waiter = SpinWaiter(round(spin_us * 1e3))
-    sched = TickScheduler(round(cfg.tick.period_ms * 1e6), clock, waiter)
+    pacer = GcPacer(cfg.tick.gc_between_ticks)
+    sched = TickScheduler(
+        round(cfg.tick.period_ms * 1e6), clock, waiter, between_ticks=pacer.collect
+    )
     packets = _packets(seconds, cfg.geometry)
     recorder: TickRecorder = (
         Recorder(tmp / f"bench-{time.monotonic_ns()}.mcap", cfg.recording, config=cfg.to_dict())
@@ -98,6 +163,9 @@ async def _one_run(
     end = warm_ns + round(seconds * 1e9)
     lat: list[int] = []
     mark = [0.0, 0.0, 0.0]  # process time, wall time and spin total when counting starts
+    probe = _OsWaits()
+    last: list[tuple[int, int] | None] = [probe.sample()]
+    lost = {"runqueue_ns": 0, "steal_ns": 0, "stalls": 0, "explained": 0}
     cursor = 0
     goals = [
         ControlCommand("goto", robot=i, x=3000.0 - 500.0 * i, y=-3000.0 + 500.0 * i)
@@ -108,6 +176,15 @@ async def _one_run(
         nonlocal cursor, goals
         now = timing.start_ns
         t0 = time.perf_counter_ns()
+        sample = probe.sample()
+        if sample is not None and last[0] is not None and now >= warm_ns:
+            runqueue, steal = (a - b for a, b in zip(sample, last[0], strict=True))
+            lost["runqueue_ns"] += runqueue
+            lost["steal_ns"] += steal
+            if timing.lateness_ns > STALL_NS:
+                lost["stalls"] += 1
+                lost["explained"] += 2 * (runqueue + steal) >= timing.lateness_ns
+        last[0] = sample
         due: list[tuple[int, bytes]] = []
         while cursor < len(packets) and t_start + packets[cursor][0] <= now:
             due += [(t_start + packets[cursor][0], p) for p in packets[cursor][1]]
@@ -127,8 +204,11 @@ async def _one_run(
             stages["tick"].append(time.perf_counter_ns() - t0)
         return now < end
 
-    await sched.run(on_tick, start_ns=t_start)
+    with pacer:
+        await sched.run(on_tick, start_ns=t_start)
     cpu, wall = time.process_time() - mark[0], time.monotonic() - mark[1]
+    os_told = last[0] is not None
+    probe.close()
     await asyncio.to_thread(recorder.close)
     return {
         "waiter": "adaptive spin" if spin_us > 0 else "asyncio.sleep",
@@ -147,6 +227,24 @@ async def _one_run(
         "cpu_percent": 100.0 * cpu / wall,
         "spin_percent": 100.0 * (waiter.spin_ns_total - mark[2]) / 1e9 / wall,
         "margin_us": waiter.margin_ns / 1e3,
+        "stalls_over_1ms": sum(1 for x in lat if x > STALL_NS),
+        "gc_between_ticks": (
+            {
+                "collections": list(pacer.stats.collections),
+                "pause_max_us": pacer.stats.pause_ns_max / 1e3,
+            }
+            if pacer.enabled
+            else None
+        ),
+        "os_waits": (
+            {
+                "runqueue_ms": lost["runqueue_ns"] / 1e6,
+                "steal_ms": lost["steal_ns"] / 1e6,
+                "stalls_explained": lost["explained"],
+            }
+            if os_told
+            else None
+        ),
         "robots_planned": max((len(d) for d in planned_counts), default=0),
     }
 
@@ -163,6 +261,14 @@ def run(args: argparse.Namespace) -> int:
         load.start()
     results: dict[float, list[dict[str, Any]]] = {w: [] for w in waiters}
     try:
+        floor = _machine_gaps(min(args.seconds, 5.0))
+        if args.json:
+            print(json.dumps({"machine": floor}))
+        else:
+            print(
+                f"machine floor: a bare clock-reading loop for {floor['seconds']:.0f} s saw "
+                f"{floor['gaps_over_1ms']} gaps over 1 ms, the longest {floor['max_gap_us']:.0f} us"
+            )
         with tempfile.TemporaryDirectory() as tmp:
             for spin in waiters:
                 for _ in range(args.runs):
@@ -185,18 +291,22 @@ def run(args: argparse.Namespace) -> int:
             "lateness_max_us": max(r["lateness_us"]["max"] for r in results[w]),
             "tick_p99_us": median([r["stages_us"]["tick"]["p99"] for r in results[w]]),
             "cpu_percent": median([r["cpu_percent"] for r in results[w]]),
+            "stalls_over_1ms": sum(r["stalls_over_1ms"] for r in results[w]),
+            "stalls_explained": _explained(results[w]),
         }
         for w in waiters
     }
     if args.json:
-        print(json.dumps({"summary": summary}))
+        print(json.dumps({"summary": summary, "machine": floor}))
     else:
         print(f"\nmedian over runs (load: {bool(args.load)}, record: {bool(args.record)}):")
         for name, s in summary.items():
             print(
                 f"  {name:>14}: lateness p50 {s['lateness_p50_us']:7.1f} us  "
                 f"p99 {s['lateness_p99_us']:7.1f} us  max {s['lateness_max_us']:7.1f} us  "
-                f"tick p99 {s['tick_p99_us']:7.1f} us  cpu {s['cpu_percent']:5.1f} %"
+                f"tick p99 {s['tick_p99_us']:7.1f} us  cpu {s['cpu_percent']:5.1f} %  "
+                f"\n{'':>18}stalls over 1 ms: {s['stalls_over_1ms']} in all, "
+                f"{_fmt(s['stalls_explained'])} of them at least half OS waits"
             )
     return 0
 
@@ -209,5 +319,35 @@ def _print_run(res: dict[str, Any]) -> None:
         f"p99 {lat['p99']:.1f} max {lat['max']:.1f} us, late {res['late']}, "
         f"missed {res['missed']}, cpu {res['cpu_percent']:.1f} % "
         f"(spinning {res['spin_percent']:.1f} %, margin {res['margin_us']:.0f} us)\n"
+        f"{'':>16}stalls over 1 ms: {res['stalls_over_1ms']}{_fmt_waits(res['os_waits'])}\n"
+        f"{'':>16}garbage collector: {_fmt_gc(res['gc_between_ticks'])}\n"
         f"{'':>16}stage p50/p99 us: {stages}"
     )
+
+
+def _fmt(value: object) -> str:
+    return "n/a" if value is None else str(value)
+
+
+def _fmt_waits(waits: dict[str, float] | None) -> str:
+    if waits is None:
+        return " (the OS does not tell its waits here)"
+    return (
+        f", {waits['stalls_explained']} of them at least half OS waits; waited "
+        f"{waits['runqueue_ms']:.1f} ms for a CPU, host steal {waits['steal_ms']:.0f} ms"
+    )
+
+
+def _fmt_gc(gc_stats: dict[str, Any] | None) -> str:
+    if gc_stats is None:
+        return "automatic (tick.gc_between_ticks = false)"
+    n = gc_stats["collections"]
+    return (
+        f"between ticks, {n[0]}/{n[1]}/{n[2]} passes of generation 0/1/2, "
+        f"longest {gc_stats['pause_max_us']:.0f} us"
+    )
+
+
+def _explained(runs: list[dict[str, Any]]) -> int | None:
+    waits = [r["os_waits"] for r in runs]
+    return None if any(w is None for w in waits) else sum(int(w["stalls_explained"]) for w in waits)

@@ -16,6 +16,7 @@ Channels (docs/recording.md): ``/tick`` (susano_ai.record.TickRecord, one per ti
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -256,6 +257,12 @@ class Recorder:
         self._file = fh
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()
+        _lower_priority(self._thread)
+
+    @property
+    def writer_thread_id(self) -> int | None:
+        """The OS id of the writer thread while it runs (for priority and profiling tools)."""
+        return self._thread.native_id if self._thread is not None else None
 
     def record_tick(self, rec: TickRecord) -> bool:
         """Queue one tick record; False (and counted) when it was dropped. Never blocks."""
@@ -498,3 +505,20 @@ def open_recorder(
         path = base.with_name(f"{base.stem}-{n}.mcap")
         n += 1
     return Recorder(path, settings, config=config, clock=clock, label=label, block=block)
+
+
+WRITER_NICE = 10  # how much lower than the loop's the writer thread runs (Linux thread niceness)
+
+
+def _lower_priority(thread: threading.Thread) -> None:
+    """Let the tick loop win the CPU against the writer thread.
+
+    When more threads want to run than there are CPUs (another process busy on the other core,
+    say), the kernel shares the CPU fairly and the loop waits while the writer compresses a
+    chunk. The writer has a queue and a second of slack; the loop has a deadline every 16 ms. On
+    Linux each thread has its own niceness, and raising it needs no privilege."""
+    tid = thread.native_id
+    if tid is None or not hasattr(os, "setpriority"):
+        return
+    with contextlib.suppress(OSError):
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + WRITER_NICE)

@@ -29,6 +29,7 @@ from ..signals import stop_on_signals
 from ..stats import percentile
 from ..vision.multicast import DatagramReceiver
 from .control import ControlServer, default_socket_path
+from .gcpace import GcPacer
 from .goals import ControlCommand
 from .scheduler import TickScheduler, TickTiming, Waiter
 from .script import ScenarioScript
@@ -77,7 +78,8 @@ class Daemon:
         self._on_tick_hook = on_tick
         self.core = TickCore(cfg, perf_ns=time.perf_counter_ns)
         period_ns = round(cfg.tick.period_ms * 1e6)
-        self.scheduler = TickScheduler(period_ns, clock, waiter)
+        self.gc = GcPacer(cfg.tick.gc_between_ticks)
+        self.scheduler = TickScheduler(period_ns, clock, waiter, between_ticks=self.gc.collect)
         self._vision: DatagramReceiver | None = None
         self._referee: DatagramReceiver | None = None
         # A scenario's targets enter as goto commands (the first at the first tick, the rest as
@@ -137,7 +139,8 @@ class Daemon:
                 edges.append(tg.create_task(self._supervise("referee", self._referee_edge)))
             edges.append(tg.create_task(self._supervise("radio", self._link.run)))
             try:
-                await self.scheduler.run(self._tick)
+                with self.gc:
+                    await self.scheduler.run(self._tick)
             finally:
                 for task in edges:
                     task.cancel()
@@ -192,6 +195,8 @@ class Daemon:
                 "missed_ticks": sched.missed,
                 "overruns": sched.overruns,
                 "vision_queue_dropped": self._vision.dropped if self._vision else 0,
+                "gc_collections": sum(self.gc.stats.collections),
+                "gc_pause_max_us": self.gc.stats.pause_ns_max // 1000,
             },
             errors=[
                 f"{k}: {v.last_error}" for k, v in self.stats.edges.items() if v.state == "failed"

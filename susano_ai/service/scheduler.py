@@ -116,7 +116,11 @@ class SchedulerStats:
 
 
 class TickScheduler:
-    """Calls ``on_tick`` once per period until ``stop`` is set (then returns)."""
+    """Calls ``on_tick`` once per period until it returns False.
+
+    ``between_ticks``, if given, runs after each tick's work and before the wait for the next
+    deadline: housekeeping that must not land inside a tick or a wait (the garbage collector,
+    :mod:`susano_ai.service.gcpace`)."""
 
     def __init__(
         self,
@@ -126,6 +130,7 @@ class TickScheduler:
         *,
         late_threshold_ns: int | None = None,
         window: int = 4096,
+        between_ticks: Callable[[], None] | None = None,
     ) -> None:
         if period_ns <= 0:
             raise ValueError("the tick period must be positive")
@@ -134,6 +139,7 @@ class TickScheduler:
         self._waiter = waiter
         self._late_ns = late_threshold_ns if late_threshold_ns is not None else period_ns // 4
         self._window = window
+        self._between = between_ticks  # run after each tick's work, before the next wait
         self.stats = SchedulerStats()
 
     async def run(
@@ -162,6 +168,8 @@ class TickScheduler:
                 self.stats.overruns += 1
             if not go_on:
                 return
+            if self._between is not None:
+                self._between()
             index += 1
 
     def _note(self, late: int) -> None:

@@ -1,0 +1,60 @@
+"""The tick benchmark runs end to end (its numbers are reported, never asserted)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from susano_ai.bench.tick import _OsWaits
+from susano_ai.cli import main
+
+
+def test_tick_bench_reports_lateness_stages_and_the_os_waits(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    argv = ["bench", "tick", "--seconds", "0.3", "--runs", "1", "--record", "--json"]
+    assert main(argv) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.strip().splitlines()]
+    floor, run, summary = lines[0]["machine"], lines[1], lines[-1]["summary"]["adaptive spin"]
+    assert floor["seconds"] == 0.3 and floor["gaps_over_1ms"] >= 0
+    assert lines[-1]["machine"] == floor
+    passes = run["gc_between_ticks"]["collections"]
+    assert len(passes) == 3 and min(passes) >= 0
+    assert run["ticks"] >= 15 and run["robots_planned"] == 11
+    assert set(run["stages_us"]) >= {"ingest", "predict", "plan", "encode", "tick"}
+    assert run["lateness_us"]["p50"] <= run["lateness_us"]["p99"] <= run["lateness_us"]["max"]
+    if sys.platform == "linux":
+        waits = run["os_waits"]
+        assert waits["runqueue_ms"] >= 0 and waits["steal_ms"] >= 0
+        assert 0 <= waits["stalls_explained"] <= run["stalls_over_1ms"]
+        assert summary["stalls_explained"] == waits["stalls_explained"]
+    assert summary["stalls_over_1ms"] == run["stalls_over_1ms"]
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="Linux tells run-queue wait and steal")
+def test_os_waits_only_grow() -> None:
+    probe = _OsWaits()
+    try:
+        first = probe.sample()
+        sum(range(200_000))  # some CPU time between the samples
+        second = probe.sample()
+    finally:
+        probe.close()
+    assert first is not None and second is not None
+    assert all(b >= a for a, b in zip(first, second, strict=True))
+
+
+def test_tick_bench_refuses_a_run_of_no_length(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "tick", "--seconds", "0"]) == 2
+    assert "--seconds must be positive" in capsys.readouterr().out
+
+
+def test_tick_bench_with_the_automatic_garbage_collector(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    argv = ["bench", "tick", "--seconds", "0.2", "--runs", "1", "--json"]
+    assert main([*argv, "--set", "tick.gc_between_ticks=false"]) == 0
+    run = json.loads(capsys.readouterr().out.strip().splitlines()[1])
+    assert run["gc_between_ticks"] is None and run["ticks"] >= 10
