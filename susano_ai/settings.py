@@ -150,6 +150,11 @@ class PlannerSettings:
     closing_decel: float = rng(2.4, 0.0, 50.0)
     # A target closer than this to an obstacle centre is moved out to this distance (mm).
     target_clearance: float = rng(200.0, 0.0, 1000.0)
+    # Moving robots are avoided where they will be when this robot passes them, both going
+    # straight on, looking at most this far ahead (s; 0 turns prediction off), if they move
+    # faster than predict_min_speed (m/s; tracker noise on a standing robot stays below it).
+    predict_horizon_s: float = rng(0.5, 0.0, 5.0)
+    predict_min_speed: float = rng(0.2, 0.0, 10.0)
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -31,6 +32,22 @@ def test_shipped_scenario_closed_loop(scn) -> None:  # type: ignore[no-untyped-d
         assert res.side_switches == 0
     if scn.speed_cap < 3.0:
         assert max(res.trace_speed) <= scn.speed_cap + 1e-9
+
+
+MOVING = [s for s in SCENARIOS if not all(o.static for o in s.obstacles)]
+
+
+@pytest.mark.parametrize("scn", MOVING, ids=[s.name for s in MOVING])
+def test_moving_robots_are_passed_without_contact(scn) -> None:  # type: ignore[no-untyped-def]
+    res = simulate(scn, S, SimParams(seed=1))
+    assert res.contacts == 0 and res.min_clearance_mm >= 200.0, res.min_clearance_mm
+
+
+def test_without_prediction_the_shuttle_is_hit() -> None:
+    """What the prediction is for: avoided where it stands, the shuttle runs into the robot."""
+    (scn,) = [s for s in MOVING if s.name == "moving-shuttle"]
+    res = simulate(scn, dataclasses.replace(S, predict_horizon_s=0.0), SimParams(seed=1))
+    assert res.contacts >= 1
 
 
 def test_bang_bang_bound() -> None:

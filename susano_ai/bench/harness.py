@@ -152,9 +152,20 @@ def simulate(
     for k in range(n_ticks + 1):
         t = k * dt
         obs = [obstacle_position(o, t) for o in scn.obstacles]
+        # Each opponent's velocity as a tracker would see it (m/s): its last tick's motion.
+        before = [
+            obstacle_position(o, t - dt) if k else obstacle_position(o, t) for o in scn.obstacles
+        ]
         opponents = tuple(
-            RobotState(o.id, x + gauss(0.0, nm), y + gauss(0.0, nm), 0.0)
-            for o, (x, y) in zip(scn.obstacles, obs, strict=True)
+            RobotState(
+                o.id,
+                x + gauss(0.0, nm),
+                y + gauss(0.0, nm),
+                0.0,
+                (x - px) / dt / 1e3,
+                (y - py) / dt / 1e3,
+            )
+            for o, (x, y), (px, py) in zip(scn.obstacles, obs, before, strict=True)
         )
         own = tuple(
             RobotState(

@@ -23,6 +23,7 @@ Order of one step:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from ..field import FieldGeometry
 from ..settings import PlannerSettings
@@ -49,25 +50,64 @@ BALL_ID = -10
 _ZERO = BodyVelocity(0.0, 0.0, 0.0)
 
 
+class Approach(NamedTuple):
+    """This robot going straight: from (x, y) along the unit vector (ux, uy) at ``speed`` mm/s,
+    for at most ``horizon_s`` seconds (the prediction horizon, or its time to the target)."""
+
+    x: float
+    y: float
+    ux: float
+    uy: float
+    speed: float
+    horizon_s: float
+
+
 def obstacles_for(
-    robot_id: int, world: WorldState, limits: Limits, settings: PlannerSettings
+    robot_id: int,
+    world: WorldState,
+    limits: Limits,
+    settings: PlannerSettings,
+    approach: Approach | None = None,
 ) -> list[Obstacle]:
     """Every obstacle of one robot: the opponents, the other own robots (id + 100), and the
-    ball when the rules keep robots away from it. Non-finite positions are skipped."""
+    ball when the rules keep robots away from it. Non-finite positions are skipped.
+
+    With ``approach``, each robot moving faster than ``settings.predict_min_speed`` is placed
+    where it will be when the two are closest (:func:`predicted`)."""
     r = settings.r_cr
     e = settings.e_cr
     isfinite = math.isfinite
-    out: list[Obstacle] = [
-        (o.x, o.y, r, e, o.id) for o in world.opponents if isfinite(o.x) and isfinite(o.y)
-    ]
-    for o in world.own:
-        if o.id != robot_id and isfinite(o.x) and isfinite(o.y):
-            out.append((o.x, o.y, r, e, OWN_ID_OFFSET + o.id))
+    vmin = settings.predict_min_speed
+    out: list[Obstacle] = []
+    for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
+        for o in robots:
+            if (offset and o.id == robot_id) or not (isfinite(o.x) and isfinite(o.y)):
+                continue
+            x, y = o.x, o.y
+            if approach is not None and math.hypot(o.vx, o.vy) > vmin:
+                x, y = predicted(x, y, o.vx * 1e3, o.vy * 1e3, approach)
+            out.append((x, y, r, e, offset + o.id))
     ball = world.ball
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius
         out.append((ball.x, ball.y, br, br + (e - r), BALL_ID))
     return out
+
+
+def predicted(ox: float, oy: float, vx: float, vy: float, a: Approach) -> tuple[float, float]:
+    """Where an obstacle at (ox, oy) moving at (vx, vy) mm/s is when the robot going straight
+    (``a``) comes closest to it: the time of closest approach of the two straight lines, kept
+    within [0, ``a.horizon_s``]. A non-finite velocity leaves the obstacle where it is."""
+    if not (math.isfinite(vx) and math.isfinite(vy)):
+        return ox, oy
+    wx = vx - a.ux * a.speed  # the obstacle's velocity relative to the robot
+    wy = vy - a.uy * a.speed
+    w2 = wx * wx + wy * wy
+    if w2 < 1e-9:
+        return ox, oy
+    t = -((ox - a.x) * wx + (oy - a.y) * wy) / w2
+    t = max(0.0, min(t, a.horizon_s))
+    return ox + vx * t, oy + vy * t
 
 
 def push_target(
@@ -114,16 +154,23 @@ def plan(
 
     zones = penalty_zones(field, goal.keeper, limits, settings)
     tx, ty = move_target_out(goal.x, goal.y, zones)
-    obstacles = obstacles_for(robot.id, world, limits, settings)
+    measured = math.hypot(robot.vx, robot.vy)
+    if not isfinite(measured):
+        measured = 0.0
+    approach = None
+    d_goal = math.hypot(tx - rx, ty - ry)
+    if settings.predict_horizon_s > 0.0 and d_goal >= 1.0:
+        # straight to the target at the larger of its speed and SP0, until it gets there
+        speed = max(state.speed if isfinite(state.speed) else 0.0, measured, settings.sp0) * 1e3
+        horizon = min(settings.predict_horizon_s, d_goal / speed) if speed > 0.0 else 0.0
+        approach = Approach(rx, ry, (tx - rx) / d_goal, (ty - ry) / d_goal, speed, horizon)
+    obstacles = obstacles_for(robot.id, world, limits, settings, approach)
     tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
     dx = tx - rx
     dy = ty - ry
     dist = math.hypot(dx, dy)
 
     new_goal = not (abs(goal.x - state.goal_x) <= 1.0 and abs(goal.y - state.goal_y) <= 1.0)
-    measured = math.hypot(robot.vx, robot.vy)
-    if not isfinite(measured):
-        measured = 0.0
     angular = _angular(goal, th, settings)
     cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
     cap_a = approach_cap(dist, settings)
