@@ -153,7 +153,7 @@ class PlannerSettings:
     # Moving robots are avoided where they will be when this robot passes them, both going
     # straight on, looking at most this far ahead (s; 0 turns prediction off), if they move
     # faster than predict_min_speed (m/s; tracker noise on a standing robot stays below it).
-    predict_horizon_s: float = rng(0.5, 0.0, 5.0)
+    predict_horizon_s: float = rng(1.0, 0.0, 5.0)
     predict_min_speed: float = rng(0.2, 0.0, 10.0)
 
 

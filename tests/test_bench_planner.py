@@ -13,7 +13,7 @@ import pytest
 from susano_ai.bench.bound import bang_bang_time, shortest_path
 from susano_ai.bench.harness import SimParams, simulate
 from susano_ai.cli import main
-from susano_ai.scenario import SCENARIOS_DIR, load_scenarios
+from susano_ai.scenario import SCENARIOS_DIR, Scenario, find_scenario, load_scenarios
 from susano_ai.settings import PlannerSettings
 
 S = PlannerSettings()
@@ -48,6 +48,32 @@ def test_without_prediction_the_shuttle_is_hit() -> None:
     (scn,) = [s for s in MOVING if s.name == "moving-shuttle"]
     res = simulate(scn, dataclasses.replace(S, predict_horizon_s=0.0), SimParams(seed=1))
     assert res.contacts >= 1
+
+
+def _shuttle_phases() -> list[Scenario]:
+    """moving-shuttle with its opponent starting anywhere on its beat, either way, at three
+    places along the path: 78 encounters, each one deterministic."""
+    base = find_scenario("moving-shuttle")
+    shuttle, other = base.obstacles
+    out = []
+    for x in (0.0, 500.0, 1000.0):
+        for y0 in range(-1200, 1201, 200):
+            for ends in (((x, 1200.0), (x, -1200.0)), ((x, -1200.0), (x, 1200.0))):
+                o = dataclasses.replace(shuttle, pos=(x, float(y0)), waypoints=ends)
+                out.append(dataclasses.replace(base, obstacles=(o, other)))
+    return out
+
+
+def test_a_shuttle_met_at_any_phase_is_passed() -> None:
+    """Measured: without prediction 27 of the 78 encounters end in a contact, with it 1 (an
+    opponent reversing right beside the robot)."""
+    phases = _shuttle_phases()
+    runs = [simulate(scn, S, SimParams(seed=1)) for scn in phases]
+    assert all(r.reached for r in runs)
+    assert sum(r.contacts > 0 for r in runs) <= 1
+    blind = dataclasses.replace(S, predict_horizon_s=0.0)
+    hit = sum(simulate(scn, blind, SimParams(seed=1)).contacts > 0 for scn in phases)
+    assert hit >= 10, hit
 
 
 def test_bang_bang_bound() -> None:

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from susano_ai.config import load_field_profile
-from susano_ai.planner.planner import Approach, obstacles_for, plan, predicted
+from susano_ai.planner.planner import Approach, obstacles_for, plan
 from susano_ai.planner.types import Goal, Limits, PlannerState
 from susano_ai.settings import PlannerSettings
 from susano_ai.world import BallState, RobotState, WorldState
@@ -100,31 +100,39 @@ def test_ball_is_avoided_when_the_rules_say_so() -> None:
     assert d.blocker_id == -1
 
 
+def _seen_at(other: RobotState, approach: Approach) -> tuple[float, float]:
+    w = WorldState(0, (RobotState(0, approach.x, approach.y, 0.0),), (other,), None, F)
+    ((x, y, _r, _e, _id),) = obstacles_for(0, w, Limits(), S, approach)
+    return x, y
+
+
 def test_a_moving_robot_is_avoided_where_it_will_be_at_the_closest_approach() -> None:
-    # Robot at the origin going +x at 2 m/s; an obstacle 2 m ahead and 1 m to the right coming
+    # Robot at the origin going +x at 2 m/s; an opponent 2 m ahead and 1 m to the right coming
     # across at 1 m/s: the two meet at (2000, 0) after exactly 1 s.
     far = Approach(0.0, 0.0, 1.0, 0.0, 2000.0, 2.0)
-    assert predicted(2000.0, -1000.0, 0.0, 1000.0, far) == pytest.approx((2000.0, 0.0))
+    crossing = RobotState(4, 2000.0, -1000.0, 0.0, vx=0.0, vy=1.0)
+    assert _seen_at(crossing, far) == pytest.approx((2000.0, 0.0))
     # ... looking at most 0.5 s ahead: where it is then.
-    near = far._replace(horizon_s=0.5)
-    assert predicted(2000.0, -1000.0, 0.0, 1000.0, near) == pytest.approx((2000.0, -500.0))
+    assert _seen_at(crossing, far._replace(horizon_s=0.5)) == pytest.approx((2000.0, -500.0))
     # Already behind the robot and going away: the closest approach is now.
-    assert predicted(-500.0, 0.0, -1000.0, 0.0, far) == (-500.0, 0.0)
+    assert _seen_at(RobotState(4, -500.0, 0.0, 0.0, vx=-1.0), far) == (-500.0, 0.0)
     # Moving exactly with the robot: the distance never changes, it stays where it is.
-    assert predicted(1000.0, 300.0, 2000.0, 0.0, far) == (1000.0, 300.0)
-    assert predicted(1000.0, 300.0, math.nan, 0.0, far) == (1000.0, 300.0)
+    assert _seen_at(RobotState(4, 1000.0, 300.0, 0.0, vx=2.0), far) == (1000.0, 300.0)
+    for v in (math.nan, math.inf, 1e305):
+        assert _seen_at(RobotState(4, 1000.0, 300.0, 0.0, vx=v, vy=v), far) == (1000.0, 300.0)
+    # Tracker noise on a standing robot (under predict_min_speed) is not motion.
+    assert _seen_at(RobotState(4, 2000.0, -1000.0, 0.0, vy=0.1), far) == (2000.0, -1000.0)
 
 
-def test_prediction_moves_only_robots_faster_than_the_threshold() -> None:
+def test_prediction_only_with_an_approach_and_for_own_robots_too() -> None:
     me = RobotState(0, 0.0, 0.0, 0.0)
-    slow = RobotState(3, 2000.0, -1000.0, 0.0, vx=0.0, vy=0.1)  # tracker noise
-    fast = RobotState(4, 2000.0, -1000.0, 0.0, vx=0.0, vy=1.0)
-    w = WorldState(0, (me,), (slow, fast), None, F)
+    mate = RobotState(5, 2000.0, -1000.0, 0.0, vx=0.0, vy=1.0)
+    w = WorldState(0, (me, mate), (), None, F)
     approach = Approach(0.0, 0.0, 1.0, 0.0, 2000.0, S.predict_horizon_s)
-    got = {o[4]: (o[0], o[1]) for o in obstacles_for(0, w, Limits(), S, approach)}
-    assert got[3] == (2000.0, -1000.0)
-    assert got[4] == pytest.approx((2000.0, -1000.0 + 1000.0 * S.predict_horizon_s))
-    assert {o[4]: (o[0], o[1]) for o in obstacles_for(0, w, Limits(), S)}[4] == (2000.0, -1000.0)
+    ((x, y, _r, _e, oid),) = obstacles_for(0, w, Limits(), S, approach)
+    assert oid == 105 and (x, y) == pytest.approx((2000.0, -1000.0 + 1000.0 * S.predict_horizon_s))
+    ((x, y, _r, _e, _id),) = obstacles_for(0, w, Limits(), S)
+    assert (x, y) == (2000.0, -1000.0)
 
 
 coord_x = st.floats(-6500, 6500, allow_nan=False)

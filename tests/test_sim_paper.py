@@ -128,13 +128,3 @@ async def test_fig13_goes_round_the_penalty_area_by_both_virtual_obstacles(
     # and it went out round the front corners (past x = -4800 + the 300 mm circle - margin)
     xs = [rec.world.own_robot(run.id).x for rec in ticks if rec.world]  # type: ignore[union-attr]
     assert max(xs) > -4800.0
-
-
-async def test_a_shuttling_opponent_is_passed_where_it_will_be(tmp_path: Path) -> None:
-    """Beyond the paper: an opponent shuttling across the path at 0.8 m/s, avoided where the
-    tracker's velocity says it will be when the robot passes (docs/planner.md, moving robots).
-    Planned round where it stood, it drives into the robot (136 mm in the full stack)."""
-    ticks, truth, run = await _run_sim(tmp_path, "moving-shuttle")
-    _check_common(ticks, truth, run)
-    moving = [o for rec in ticks if rec.world is not None for o in rec.world.opponents if o.id == 4]
-    assert max(abs(o.vy) for o in moving) > 0.6  # the tracker saw it move

@@ -73,41 +73,45 @@ def obstacles_for(
     ball when the rules keep robots away from it. Non-finite positions are skipped.
 
     With ``approach``, each robot moving faster than ``settings.predict_min_speed`` is placed
-    where it will be when the two are closest (:func:`predicted`)."""
+    where it will be when the two are closest: the time of closest approach of the two straight
+    lines (``approach`` and the robot's tracked velocity), kept within [0, horizon_s]. A robot
+    moving with this one (no relative motion) or with a non-finite velocity stays where it is."""
     r = settings.r_cr
     e = settings.e_cr
     isfinite = math.isfinite
-    vmin = settings.predict_min_speed
     out: list[Obstacle] = []
+    if approach is not None:
+        ax, ay, ux, uy, speed, horizon = approach
+        sux = ux * speed
+        suy = uy * speed
+        vmin2 = (settings.predict_min_speed * 1e3) ** 2
     for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
         for o in robots:
-            if (offset and o.id == robot_id) or not (isfinite(o.x) and isfinite(o.y)):
+            x = o.x
+            y = o.y
+            if (offset and o.id == robot_id) or not (isfinite(x) and isfinite(y)):
                 continue
-            x, y = o.x, o.y
-            if approach is not None and math.hypot(o.vx, o.vy) > vmin:
-                x, y = predicted(x, y, o.vx * 1e3, o.vy * 1e3, approach)
+            if approach is not None:
+                vx = o.vx * 1e3  # mm/s
+                vy = o.vy * 1e3
+                if vx * vx + vy * vy > vmin2:  # False for NaN
+                    wx = vx - sux  # its velocity relative to this robot
+                    wy = vy - suy
+                    w2 = wx * wx + wy * wy
+                    if 1e-9 < w2 < math.inf:
+                        t = ((ax - x) * wx + (ay - y) * wy) / w2
+                        if t > 0.0:
+                            t = min(t, horizon)
+                            px = x + vx * t
+                            py = y + vy * t
+                            if isfinite(px) and isfinite(py):
+                                x, y = px, py
             out.append((x, y, r, e, offset + o.id))
     ball = world.ball
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius
         out.append((ball.x, ball.y, br, br + (e - r), BALL_ID))
     return out
-
-
-def predicted(ox: float, oy: float, vx: float, vy: float, a: Approach) -> tuple[float, float]:
-    """Where an obstacle at (ox, oy) moving at (vx, vy) mm/s is when the robot going straight
-    (``a``) comes closest to it: the time of closest approach of the two straight lines, kept
-    within [0, ``a.horizon_s``]. A non-finite velocity leaves the obstacle where it is."""
-    if not (math.isfinite(vx) and math.isfinite(vy)):
-        return ox, oy
-    wx = vx - a.ux * a.speed  # the obstacle's velocity relative to the robot
-    wy = vy - a.uy * a.speed
-    w2 = wx * wx + wy * wy
-    if w2 < 1e-9:
-        return ox, oy
-    t = -((ox - a.x) * wx + (oy - a.y) * wy) / w2
-    t = max(0.0, min(t, a.horizon_s))
-    return ox + vx * t, oy + vy * t
 
 
 def push_target(
