@@ -81,10 +81,13 @@ def obstacles_for(
     isfinite = math.isfinite
     out: list[Obstacle] = []
     if approach is not None:
-        ax, ay, ux, uy, speed, horizon = approach
-        sux = ux * speed
-        suy = uy * speed
-        vmin2 = (settings.predict_min_speed * 1e3) ** 2
+        ax, ay, ux, uy, speed, horizon_s = approach
+        # velocities stay in m/s and positions in mm, so times come out in ms
+        sux = ux * speed * 1e-3
+        suy = uy * speed * 1e-3
+        horizon = horizon_s * 1e3
+        vmin2 = settings.predict_min_speed**2
+        inf = math.inf
     for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
         for o in robots:
             x = o.x
@@ -92,20 +95,19 @@ def obstacles_for(
             if (offset and o.id == robot_id) or not (isfinite(x) and isfinite(y)):
                 continue
             if approach is not None:
-                vx = o.vx * 1e3  # mm/s
-                vy = o.vy * 1e3
+                vx = o.vx
+                vy = o.vy
                 if vx * vx + vy * vy > vmin2:  # False for NaN
                     wx = vx - sux  # its velocity relative to this robot
                     wy = vy - suy
                     w2 = wx * wx + wy * wy
-                    if 1e-9 < w2 < math.inf:
+                    if 1e-12 < w2 < inf:  # finite: so is every product below
                         t = ((ax - x) * wx + (ay - y) * wy) / w2
                         if t > 0.0:
-                            t = min(t, horizon)
-                            px = x + vx * t
-                            py = y + vy * t
-                            if isfinite(px) and isfinite(py):
-                                x, y = px, py
+                            if t > horizon:
+                                t = horizon
+                            x += vx * t
+                            y += vy * t
             out.append((x, y, r, e, offset + o.id))
     ball = world.ball
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
