@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
-import sys
+from pathlib import Path
 
 import pytest
 
 from susano_ai.bench.tick import _OsWaits
 from susano_ai.cli import main
+
+HAS_SCHEDSTAT = Path("/proc/self/schedstat").exists() and Path("/proc/stat").exists()
 
 
 def test_tick_bench_reports_lateness_stages_and_the_os_waits(
@@ -25,7 +27,7 @@ def test_tick_bench_reports_lateness_stages_and_the_os_waits(
     assert run["ticks"] >= 15 and run["robots_planned"] == 11
     assert set(run["stages_us"]) >= {"ingest", "predict", "plan", "encode", "tick"}
     assert run["lateness_us"]["p50"] <= run["lateness_us"]["p99"] <= run["lateness_us"]["max"]
-    if sys.platform == "linux":
+    if HAS_SCHEDSTAT:
         waits = run["os_waits"]
         assert waits["runqueue_ms"] >= 0 and waits["steal_ms"] >= 0
         assert 0 <= waits["stalls_explained"] <= run["stalls_over_1ms"]
@@ -33,7 +35,7 @@ def test_tick_bench_reports_lateness_stages_and_the_os_waits(
     assert summary["stalls_over_1ms"] == run["stalls_over_1ms"]
 
 
-@pytest.mark.skipif(sys.platform != "linux", reason="Linux tells run-queue wait and steal")
+@pytest.mark.skipif(not HAS_SCHEDSTAT, reason="this kernel does not tell run-queue wait")
 def test_os_waits_only_grow() -> None:
     probe = _OsWaits()
     try:
