@@ -64,6 +64,23 @@ def recorded_config(path: Path) -> Config:
     return config_from_dict(read_config(path), source=f"{path} (stored config)")
 
 
+def settings_not_recorded(path: Path, cfg: Config) -> list[str]:
+    """Settings (``section.key``) that today's code has (``cfg``, loaded from the recording) and
+    the recording's stored config does not: added since the recording was made, so replay runs
+    them at today's defaults."""
+    stored = read_config(path)
+    missing = []
+    for section, values in cfg.to_dict().items():
+        if not isinstance(values, dict):  # "sources": where the config came from, not a setting
+            continue
+        have = stored.get(section)
+        if not isinstance(have, dict):
+            missing.append(section)
+            continue
+        missing += [f"{section}.{key}" for key in values if key not in have]
+    return missing
+
+
 def replay_recording(
     path: Path,
     cfg: Config,

@@ -11,7 +11,13 @@ from ..config import Config, ConfigError, with_overrides
 from ..logfile import LogFileError
 from ..recording.reader import RecordingError
 from ..recording.writer import Recorder
-from ..replay import is_league_log, recorded_config, replay_league_log, replay_recording
+from ..replay import (
+    is_league_log,
+    recorded_config,
+    replay_league_log,
+    replay_recording,
+    settings_not_recorded,
+)
 from . import config_from_args, subparser
 
 
@@ -66,12 +72,18 @@ def _replay(args: argparse.Namespace) -> int:
             print(f"{path}: {packets} vision/referee packets, {result.ticks} ticks run")
         else:
             result = replay_recording(path, cfg, recorder)
+            newer = [] if args.config else settings_not_recorded(path, cfg)
             print(
                 f"{path}: {result.ticks} ticks replayed, {result.identical} identical to the "
                 f"recording" + ("" if result.complete_file else " (the file was not finished)")
             )
             for line in result.differences:
                 print(f"  differs: {line}")
+            if newer:
+                print(
+                    f"  note: the recording's config has no {', '.join(newer)}: added since it "
+                    "was made, replayed at today's defaults (a difference may be that)"
+                )
     except (RecordingError, LogFileError) as exc:
         print(f"susano-ai replay: {exc}", file=sys.stderr)
         return 2
