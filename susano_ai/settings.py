@@ -351,6 +351,10 @@ class SimSettings:
     kinematic_angular_accel: float = rng(30.0, 0.1, 1000.0)
     # Robots per team placed when no scenario is given.
     robots_per_team: int = rng(6, 0, 11)
+    # When a scenario's moving opponents begin their paths: first_command, at the first command
+    # that moves an own robot (so every run meets them at the same place, however long the team
+    # AI took to start); start, when the simulator starts.
+    opponents_start: Literal["first_command", "start"] = "first_command"
     # Ball: rolling deceleration (m/s^2) and restitution of its bounces off robots and walls.
     ball_decel: float = rng(0.35, 0.0, 50.0)
     ball_restitution: float = rng(0.5, 0.0, 1.0)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from susano_ai.config import CONFIG_DIR, load_config
 from susano_ai.radio.payload import encode_frame
 from susano_ai.radio.types import RobotCommand
@@ -69,11 +71,33 @@ def test_scripted_opponent_follows_its_path() -> None:
     def path(t: float) -> tuple[float, float]:
         return (1000.0 * t, 2000.0)
 
-    core = make(SimSetup(opponents=(OpponentStart(3, 0.0, 2000.0, path=path),), ball=None))
+    setup = SimSetup(opponents=(OpponentStart(3, 0.0, 2000.0, path=path),), ball=None)
+    core = make(setup, 'sim.opponents_start="start"')
     core.run_for(1.0)
     opp = core.pose("yellow", 3)
     assert opp is not None
     assert abs(opp.x - 1000.0) < 2.0 and abs(opp.vx - 1.0) < 1e-6
+
+
+def test_scripted_opponents_wait_for_the_first_command_that_moves_a_robot() -> None:
+    def path(t: float) -> tuple[float, float]:
+        return (1000.0 * t, 2000.0)
+
+    setup = SimSetup(
+        own=(RobotStart(0, 0.0, 0.0),),
+        opponents=(OpponentStart(3, 0.0, 2000.0, path=path),),
+        ball=None,
+    )
+    core = make(setup)  # the default: sim.opponents_start = "first_command"
+    drive(core, [RobotCommand(0, stop=True)], 0.5)  # stop frames while the AI waits for vision
+    opp = core.pose("yellow", 3)
+    assert opp is not None and (opp.x, opp.vx) == (0.0, 0.0)
+    t_first = -(-core.t_ns // 16_000_000) * 16_000_000  # drive() sends on the 16 ms grid
+    drive(core, [RobotCommand(0, forward=0.5)], 1.0)
+    opp = core.pose("yellow", 3)
+    assert opp is not None
+    assert opp.x == pytest.approx(1000.0 * (core.t_ns - t_first) * 1e-9, abs=2.0)
+    assert opp.vx == pytest.approx(1.0)
 
 
 def test_teleport_robot_and_ball_through_the_control_protocol() -> None:
@@ -179,6 +203,7 @@ def test_scenario_sets_starts_and_moving_obstacles() -> None:
     flipped = setup_from_scenario(sc, "positive")
     assert flipped.own[0].x == -robot.start[0] and flipped.own[0].y == -robot.start[1]
     moving = find_scenario("moving-crossing")
+    cfg = load_config([CONFIG_DIR / "sim.toml"], ['sim.opponents_start="start"'])
     core = SimulatorCore(cfg, setup_from_scenario(moving, "negative"))
     core.run_for(1.0)
     for o in moving.obstacles:

@@ -66,6 +66,9 @@ class SimulatorCore:
         self.kinematics = Kinematics.from_settings(config.robot)
         self.firmware: dict[int, Firmware] = {}
         self.paths: dict[int, PathFn] = {}
+        # When the scripted opponents' paths began (ns of simulation time); None: not yet, they
+        # wait at their start for the first command that moves an own robot.
+        self.paths_t0_ns: int | None = 0 if sim.opponents_start == "start" else None
         self.protocol_ns: dict[int, int] = {}
         self.dt_ns = max(1, round(sim.physics_dt_ms * 1e6))
         self.control_ns = max(1, round(config.robot.control_period_ms * 1e6))
@@ -155,14 +158,15 @@ class SimulatorCore:
                 self.world.duty[slot] = fw.control(t, self.world.encoder_counts(slot, ppr))
 
     def _opponents(self, t: int) -> None:
-        t_s = t * 1e-9
-        h = self.dt_ns * 1e-9
+        t0 = self.paths_t0_ns
+        t_s = 0.0 if t0 is None else (t - t0) * 1e-9
+        h = 0.0 if t0 is None else self.dt_ns * 1e-9
         for slot, path in self.paths.items():
             # Where the script puts it at the end of this step (scripted robots are not
             # integrated), with the velocity over the step.
             x0, y0 = path(t_s)
             x, y = path(t_s + h)
-            vx, vy = (x - x0) / (1000.0 * h), (y - y0) / (1000.0 * h)
+            vx, vy = ((x - x0) / (1000.0 * h), (y - y0) / (1000.0 * h)) if h else (0.0, 0.0)
             self.world.set_pose(slot, x, y, float(self.world.theta[slot]), vx, vy)
         for slot, last in self.protocol_ns.items():
             if t - last > self.protocol_timeout_ns:
@@ -237,6 +241,12 @@ class SimulatorCore:
             if fw is not None:
                 fw.on_command(cmd, t)
                 self.counters.radio_commands += 1
+                self._note_command(cmd, t)
+
+    def _note_command(self, cmd: RobotCommand, t: int) -> None:
+        """The first command that moves an own robot starts the scripted opponents' paths."""
+        if self.paths_t0_ns is None and not cmd.stop and (cmd.forward or cmd.left or cmd.angular):
+            self.paths_t0_ns = t
 
     def handle_robot_control(self, color: TeamColor, data: bytes) -> bytes:
         """A RobotControl for the robots of ``color``; returns the RobotControlResponse."""
@@ -289,6 +299,8 @@ class SimulatorCore:
                 values = (c * vx + s * vy, -s * vx + c * vy, ang)
             cmd = RobotCommand(id=move.id, forward=values[0], left=values[1], angular=values[2])
             self.firmware[slot].on_command(cmd, t)
+            if color == self.own_color:
+                self._note_command(cmd, t)
             return ""
         w.kind[slot] = KINEMATIC
         self.paths.pop(slot, None)
