@@ -165,7 +165,7 @@ async def _one_run(
     mark = [0.0, 0.0, 0.0]  # process time, wall time and spin total when counting starts
     probe = _OsWaits()
     last: list[tuple[int, int] | None] = [probe.sample()]
-    lost = {"runqueue_ns": 0, "steal_ns": 0, "stalls": 0, "explained": 0}
+    lost = {"runqueue_ns": 0, "steal_ns": 0, "explained": 0}
     cursor = 0
     goals = [
         ControlCommand("goto", robot=i, x=3000.0 - 500.0 * i, y=-3000.0 + 500.0 * i)
@@ -182,7 +182,6 @@ async def _one_run(
             lost["runqueue_ns"] += runqueue
             lost["steal_ns"] += steal
             if timing.lateness_ns > STALL_NS:
-                lost["stalls"] += 1
                 lost["explained"] += 2 * (runqueue + steal) >= timing.lateness_ns
         last[0] = sample
         due: list[tuple[int, bytes]] = []

@@ -4,8 +4,10 @@
 One call per robot per 16 ms tick; the returned PlannerState goes into the next call.
 
 Order of one step:
-1. Target: the goal, moved out of any penalty area the robot may not enter (``penalty.py``) and
-   out to ``target_clearance`` from any obstacle centre closer than that.
+1. Obstacles and target: every other robot, a moving one where it will be when this robot
+   passes it (``obstacles_for``, ``predict_horizon_s``); the goal, moved out of any penalty area
+   the robot may not enter (``penalty.py``) and out to ``target_clearance`` from any obstacle
+   centre closer than that.
 2. Settle: within ``settle_distance`` of the target and slower than ``settle_speed`` (the last
    commanded speed and the measured speed) the robot is settled and is commanded zero; it stays
    settled until pushed further than ``settle_release`` or given a new goal.
