@@ -270,11 +270,13 @@ class XBeeLink:
         self._close_event = asyncio.Event()
         loop = asyncio.get_running_loop()
         previous = loop.get_exception_handler()
-        loop.set_exception_handler(self._exception_handler(previous))
+        mine = self._exception_handler(previous)
+        loop.set_exception_handler(mine)
         try:
             await self._run()
         finally:
-            loop.set_exception_handler(previous)
+            if loop.get_exception_handler() is mine:  # not if another took over after us
+                loop.set_exception_handler(previous)
 
     def _exception_handler(self, previous: _ExceptionHandler | None) -> _ExceptionHandler:
         """Take pyserial-asyncio's "Fatal read/write error" reports for this link's own port.
