@@ -21,19 +21,18 @@ from pathlib import Path
 from .config import Config, config_from_dict
 from .logfile import LogReader
 from .recording.reader import RecordingReader, read_config
-from .recording.records import (
+from .recording.records import proto_to_tick, tick_to_proto
+from .recording.writer import TickRecorder
+from .tick.core import TickCore, TickInputs, TickOutput, record_inputs
+from .tick.goals import ControlCommand, ControlParseError, parse_control
+from .tick.record import (
     TOPIC_CONTROL,
     TOPIC_REFEREE,
     TOPIC_TICK,
     TOPIC_VISION,
     LinkStatus,
     TickRecord,
-    proto_to_tick,
-    tick_to_proto,
 )
-from .recording.writer import TickRecorder
-from .service.goals import ControlCommand, ControlParseError, parse_control
-from .service.tick import TickCore, TickInputs, TickOutput, record_inputs
 
 LOG_VISION = 4
 LOG_REFEREE = 3

@@ -8,7 +8,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
-from .recording.records import TickRecord
+from .tick.record import TickRecord
 
 
 @dataclass

@@ -41,19 +41,7 @@ from susano_ai.recording.reader import (
     read_recording,
     scan,
 )
-from susano_ai.recording.records import (
-    TOPIC_REFEREE,
-    TOPIC_SCENE,
-    TOPIC_TICK,
-    TOPIC_VISION,
-    LinkStatus,
-    RawDatagram,
-    TickRecord,
-    decode_tick,
-    encode_tick,
-    proto_to_tick,
-    tick_to_proto,
-)
+from susano_ai.recording.records import decode_tick, encode_tick, proto_to_tick, tick_to_proto
 from susano_ai.recording.scene import FRAME_ID, build_scene
 from susano_ai.recording.writer import (
     WRITER_NICE,
@@ -63,6 +51,15 @@ from susano_ai.recording.writer import (
     recording_path,
 )
 from susano_ai.settings import RecordingSettings
+from susano_ai.tick.record import (
+    TOPIC_REFEREE,
+    TOPIC_SCENE,
+    TOPIC_TICK,
+    TOPIC_VISION,
+    LinkStatus,
+    RawDatagram,
+    TickRecord,
+)
 from susano_ai.world import BallState, RobotState, WorldState
 
 ROOT = Path(__file__).resolve().parents[1]

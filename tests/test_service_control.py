@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from susano_ai.service.control import ControlServer, send_control
-from susano_ai.service.goals import ControlCommand
+from susano_ai.tick.goals import ControlCommand
 
 
 async def test_goto_halt_status_and_bad_requests(tmp_path: Path) -> None:

@@ -9,14 +9,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from susano_ai.planner.types import Goal
-from susano_ai.service.goals import (
+from susano_ai.tick.goals import (
     ControlCommand,
     ControlParseError,
     GoalBook,
     game_state_key,
     parse_control,
 )
-from susano_ai.service.rules import rule_state
+from susano_ai.tick.rules import rule_state
 
 
 def test_precedence_halt_live_scenario_formation() -> None:

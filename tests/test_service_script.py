@@ -9,8 +9,8 @@ import pytest
 from susano_ai.config import ConfigError
 from susano_ai.planner.types import BodyVelocity, Decision
 from susano_ai.scenario import parse_scenario
-from susano_ai.service.goals import ControlCommand
-from susano_ai.service.script import ScenarioScript
+from susano_ai.tick.goals import ControlCommand
+from susano_ai.tick.script import ScenarioScript
 
 NAN = math.nan
 

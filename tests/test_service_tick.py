@@ -10,9 +10,9 @@ from susano_ai.planner.planner import plan
 from susano_ai.planner.types import Decision, Goal, Limits, PlannerState
 from susano_ai.radio.payload import decode_frame
 from susano_ai.referee import encode_referee
-from susano_ai.service.goals import ControlCommand
-from susano_ai.service.tick import TickCore, TickInputs, TickOutput
 from susano_ai.settings import PlannerSettings
+from susano_ai.tick.core import TickCore, TickInputs, TickOutput
+from susano_ai.tick.goals import ControlCommand
 from susano_ai.vision.publisher import FrameBuilder, Scene
 from susano_ai.world import RobotState, WorldState
 

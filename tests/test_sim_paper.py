@@ -14,9 +14,9 @@ import pytest
 
 from susano_ai.planner.penalty import OWN_NEG_ID, OWN_POS_ID
 from susano_ai.recording.reader import iter_ticks, scan
-from susano_ai.recording.records import TickRecord
 from susano_ai.report import RobotRun, summarize
 from susano_ai.scenario import find_scenario
+from susano_ai.tick.record import TickRecord
 from susano_ai.vision.multicast import free_udp_port
 
 

@@ -20,11 +20,12 @@ from typing import Any
 
 from ..field import FieldGeometry
 from ..planner.types import BodyVelocity, Decision
-from ..recording.records import TOPIC_VISION, LinkStatus, TickRecord, tick_to_proto
+from ..recording.records import tick_to_proto
 from ..recording.scene import build_scene
 from ..recording.writer import Recorder
 from ..settings import RecordingSettings
 from ..stats import median, percentile
+from ..tick.record import TOPIC_VISION, LinkStatus, TickRecord
 from ..world import BallState, RobotState, WorldState
 
 _FIELD = FieldGeometry("div-a-2026", 12000.0, 9000.0, 1800.0, 180.0, 300.0, 600.0, 1800.0, 3600.0)

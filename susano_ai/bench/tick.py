@@ -31,14 +31,14 @@ from typing import Any
 from ..clock import MonotonicClock
 from ..commands import config_from_args
 from ..config import Config
-from ..recording.records import LinkStatus
 from ..recording.writer import NullRecorder, Recorder, TickRecorder
 from ..service.app import SWITCH_INTERVAL_S
 from ..service.gcpace import GcPacer
-from ..service.goals import ControlCommand
 from ..service.scheduler import SpinWaiter, TickScheduler, TickTiming
-from ..service.tick import TickCore, TickInputs, record_inputs
 from ..stats import median, percentile
+from ..tick.core import TickCore, TickInputs, record_inputs
+from ..tick.goals import ControlCommand
+from ..tick.record import LinkStatus
 from ..vision.publisher import FrameBuilder, Scene
 
 NO_LINK = LinkStatus("none", "disabled", {})

@@ -14,7 +14,8 @@ import numpy as np
 
 from ..field import FieldGeometry
 from ..recording.reader import RecordingError, RecordingReader
-from ..recording.records import TOPIC_TICK, TickRecord, proto_to_tick
+from ..recording.records import proto_to_tick
+from ..tick.record import TOPIC_TICK, TickRecord
 from . import subparser
 
 DESCRIPTION = """\

@@ -20,11 +20,11 @@ from typing import Any, TextIO
 from ..config import Config, ConfigError, with_overrides
 from ..logs import configure_logging
 from ..recording.reader import iter_ticks
-from ..recording.records import TickRecord
 from ..report import summarize
 from ..scenario import Scenario, find_scenario
 from ..service.app import serve
 from ..service.daemon import Daemon
+from ..tick.record import TickRecord
 from . import config_from_args, subparser
 
 DEFAULT_SCENARIO = "sim-default"

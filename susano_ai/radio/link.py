@@ -14,8 +14,7 @@ import asyncio
 import contextlib
 import os
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -25,25 +24,13 @@ import structlog
 
 from susano_ai.radio import payload as pl
 from susano_ai.radio import xbee
-from susano_ai.radio.types import RobotCommand
+from susano_ai.radio.types import LinkStatus, RobotCommand
 from susano_ai.settings import RadioSettings
 
 LinkState = str  # "open", "opening", "down", "disabled"
 _ExceptionHandler = Callable[[asyncio.AbstractEventLoop, dict[str, Any]], object]
 
 IDENTITY_COMMANDS = ("AP", "HV", "VR", "MY", "CH", "ID")
-
-
-@dataclass(frozen=True)
-class LinkStatus:
-    """A snapshot: ``backend`` ("xbee", "sim", "grsim", "none"), ``state`` ("open", "opening",
-    "down", "disabled"), monotonic ``counters``, and a human ``detail`` (module identity or the
-    last error)."""
-
-    backend: str
-    state: str
-    counters: Mapping[str, int] = field(default_factory=dict)
-    detail: str = ""
 
 
 class RadioLink(Protocol):

@@ -1,8 +1,10 @@
-"""A command for one robot, as the team AI decides it and the radio payload carries it."""
+"""A command for one robot, as the team AI decides it and the radio payload carries it, and the
+radio link's status as every tick record holds it."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,3 +25,15 @@ class RobotCommand:
     @staticmethod
     def halt(robot_id: int) -> RobotCommand:
         return RobotCommand(id=robot_id, stop=True)
+
+
+@dataclass(frozen=True, slots=True)
+class LinkStatus:
+    """A snapshot of the radio link: ``backend`` ("xbee", "sim", "grsim", "none", "replay"),
+    ``state`` ("open", "opening", "down", "failing", "disabled"), monotonic ``counters``, and a
+    human ``detail`` (module identity or the last error; not recorded)."""
+
+    backend: str = "none"
+    state: str = ""
+    counters: Mapping[str, int] = field(default_factory=dict)
+    detail: str = ""

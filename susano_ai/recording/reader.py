@@ -39,14 +39,8 @@ from mcap.stream_reader import get_chunk_data_stream
 from mcap_protobuf.decoder import DecoderFactory
 
 from ..proto import susano_record_pb2 as pb
-from .records import (
-    DATAGRAM_TOPICS,
-    TOPIC_TICK,
-    RawDatagram,
-    TickRecord,
-    proto_to_datagram,
-    proto_to_tick,
-)
+from ..tick.record import DATAGRAM_TOPICS, TOPIC_TICK, RawDatagram, TickRecord
+from .records import proto_to_datagram, proto_to_tick
 from .writer import ATTACHMENT_CONFIG, METADATA_CONFIG, METADATA_RUN
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])

@@ -8,75 +8,11 @@ Units as everywhere: positions mm, velocities m/s, angles rad, times integer ns.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-
 from ..field import FieldGeometry
 from ..planner.types import BodyVelocity, Decision
 from ..proto import susano_record_pb2 as pb
+from ..tick.record import LinkStatus, RawDatagram, TickRecord
 from ..world import BallState, RobotState, WorldState
-
-# Topics of a recording (docs/recording.md describes each).
-TOPIC_TICK = "/tick"
-TOPIC_VISION = "/vision/raw"
-TOPIC_REFEREE = "/referee/raw"
-TOPIC_SCENE = "/scene"
-# Live control commands (JSON text, the control socket's request) stamped with the tick that
-# applied them: replay re-applies them at the same tick.
-TOPIC_CONTROL = "/control/raw"
-DATAGRAM_TOPICS = (TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL)
-
-# The safety states a tick reports.
-SAFETY_OK = "ok"
-SAFETY_VISION_STALE = "vision_stale"
-SAFETY_HALT = "halt"
-SAFETY_SHUTDOWN = "shutdown"
-SAFETY_STATES = (SAFETY_OK, SAFETY_VISION_STALE, SAFETY_HALT, SAFETY_SHUTDOWN)
-
-
-@dataclass(frozen=True, slots=True)
-class LinkStatus:
-    """The radio link as the tick saw it: backend name, state, and its running counters."""
-
-    backend: str = "none"
-    state: str = ""
-    counters: Mapping[str, int] = field(default_factory=dict)
-
-
-@dataclass(frozen=True, slots=True)
-class TickRecord:
-    """Everything one tick used and did. ``world`` is None before the first vision frame.
-
-    ``lateness_ns`` is ``t_ns - scheduled_ns``; ``vision_age_ns`` is -1 before any vision.
-    ``stage_ns`` holds per-stage costs (ingest, predict, plan, encode, send, record: ns);
-    ``counts`` holds running counters (vision rejections by reason, late ticks, overruns...).
-    """
-
-    tick: int
-    t_ns: int
-    scheduled_ns: int
-    lateness_ns: int
-    predict_ns: int
-    vision_age_ns: int
-    safety: str
-    referee_command: str
-    world: WorldState | None
-    decisions: tuple[Decision, ...] = ()
-    radio_frames: tuple[bytes, ...] = ()
-    link: LinkStatus = field(default_factory=LinkStatus)
-    stage_ns: Mapping[str, int] = field(default_factory=dict)
-    counts: Mapping[str, int] = field(default_factory=dict)
-    errors: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
-class RawDatagram:
-    """One raw network datagram with its receive time (injected clock, ns)."""
-
-    t_recv_ns: int
-    data: bytes
-    source: str = ""
-
 
 # ---------------------------------------------------------------------------------------------
 # Datagrams

@@ -17,8 +17,8 @@ from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 from ..field import FieldGeometry
+from ..tick.record import TickRecord
 from ..world import RobotState
-from .records import TickRecord
 
 FRAME_ID = "field"
 ROBOT_HEIGHT_M = 0.15

@@ -40,7 +40,7 @@ from .. import __version__
 from ..clock import Clock
 from ..proto import susano_record_pb2 as pb
 from ..settings import RecordingSettings
-from .records import (
+from ..tick.record import (
     DATAGRAM_TOPICS,
     TOPIC_CONTROL,
     TOPIC_REFEREE,
@@ -48,9 +48,8 @@ from .records import (
     TOPIC_TICK,
     TOPIC_VISION,
     TickRecord,
-    datagram_to_proto,
-    tick_to_proto,
 )
+from .records import datagram_to_proto, tick_to_proto
 from .scene import build_scene
 
 METADATA_CONFIG = "susano-ai/config"

@@ -13,12 +13,12 @@ from ..clock import MonotonicClock
 from ..config import Config, ConfigError
 from ..logs import configure_logging
 from ..radio.link import make_link
-from ..recording.records import TickRecord
 from ..recording.writer import open_recorder
 from ..scenario import find_scenario
+from ..tick.record import TickRecord
+from ..tick.script import ScenarioScript
 from .daemon import Daemon
 from .scheduler import SpinWaiter
-from .script import ScenarioScript
 
 log = structlog.get_logger("app")
 

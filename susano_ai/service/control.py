@@ -20,7 +20,7 @@ from typing import Any
 
 import structlog
 
-from .goals import ControlCommand, ControlParseError, parse_control
+from ..tick.goals import ControlCommand, ControlParseError, parse_control
 
 log = structlog.get_logger("control")
 

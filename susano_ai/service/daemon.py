@@ -20,20 +20,17 @@ import structlog
 from ..clock import Clock
 from ..config import Config
 from ..radio.link import RadioLink
-from ..recording.records import (
-    LinkStatus,
-    TickRecord,
-)
 from ..recording.writer import TickRecorder
 from ..signals import stop_on_signals
 from ..stats import percentile
+from ..tick.core import TickCore, TickInputs, record_inputs
+from ..tick.goals import ControlCommand
+from ..tick.record import TickRecord
+from ..tick.script import ScenarioScript
 from ..vision.multicast import DatagramReceiver
 from .control import ControlServer, default_socket_path
 from .gcpace import GcPacer
-from .goals import ControlCommand
 from .scheduler import TickScheduler, TickTiming, Waiter
-from .script import ScenarioScript
-from .tick import TickCore, TickInputs, record_inputs
 
 log = structlog.get_logger("daemon")
 
@@ -182,12 +179,11 @@ class Daemon:
         p1 = time.perf_counter_ns()
         rec = self._recorder
         record_inputs(rec, inputs, now)
-        link = self._link.status()
         sched = self.scheduler.stats
         record = out.record(
             timing.deadline_ns,
             timing.lateness_ns,
-            LinkStatus(link.backend, link.state, dict(link.counters)),
+            self._link.status(),
             stage_ns={"send": p1 - p0},
             counts={
                 **{f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()},

@@ -24,7 +24,14 @@ from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
 from ..radio.payload import encode_frame
 from ..radio.types import RobotCommand
-from ..recording.records import (
+from ..referee import RefereeDecoder, RefereeState
+from ..settings import PlannerSettings
+from ..tracker import Tracker, side_from_referee
+from ..vision.codec import DecoderLimits, VisionDecoder
+from ..vision.frames import CameraFrame, GeometryFrame
+from ..world import RobotState, WorldState
+from .goals import ControlCommand, GoalBook, clamp_to_field
+from .record import (
     SAFETY_HALT,
     SAFETY_OK,
     SAFETY_SHUTDOWN,
@@ -35,13 +42,6 @@ from ..recording.records import (
     LinkStatus,
     TickRecord,
 )
-from ..referee import RefereeDecoder, RefereeState
-from ..settings import PlannerSettings
-from ..tracker import Tracker, side_from_referee
-from ..vision.codec import DecoderLimits, VisionDecoder
-from ..vision.frames import CameraFrame, GeometryFrame
-from ..world import RobotState, WorldState
-from .goals import ControlCommand, GoalBook, clamp_to_field
 from .rules import rule_state
 
 MAX_ROBOTS_PER_FRAME = 16
