@@ -147,8 +147,8 @@ def _difference(
 ) -> str | None:
     if rec.safety != out.safety:
         return f"safety {out.safety!r}, recorded {rec.safety!r}"
-    if rec.radio_frames and rec.radio_frames[0] != out.payload:
-        return "radio payload differs"
+    if rec.radio_frames and rec.radio_frames != out.frames:
+        return "radio frames differ"
     again = [d.SerializeToString() for d in tick_to_proto(mine).decisions]
     if again != decisions:
         ids = [d.robot_id for d in out.decisions]

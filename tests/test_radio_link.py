@@ -13,7 +13,7 @@ import pytest
 from susano_ai.clock import ManualClock
 from susano_ai.radio.emulator import RfPayload, XBeeEmulator
 from susano_ai.radio.link import NullLink, XBeeLink, make_link
-from susano_ai.radio.payload import decode_frame, encode_frame
+from susano_ai.radio.payload import decode_frame, encode_frames
 from susano_ai.radio.simlink import GrSimLink, SimProtocolLink
 from susano_ai.radio.types import RobotCommand
 from susano_ai.settings import RadioSettings
@@ -114,7 +114,7 @@ async def test_1000_ticks_arrive_intact(rig_factory: Callable[..., object], mode
     for seq in range(1000):
         clock.advance(TICK_NS)
         commands = team(seq)
-        rig.link.send(commands, encode_frame(seq, commands), clock.now_ns())
+        rig.link.send(commands, encode_frames(seq, commands), clock.now_ns())
         async with asyncio.timeout(GUARD_S):
             got = await rig.rf.get()
         assert got.dest == 0xFFFF and not got.wide
@@ -136,7 +136,7 @@ async def test_a_burst_faster_than_the_port_replaces_never_queues(
     await rig.wait_state("open")
     for seq in range(1000):  # no yield: the writer cannot keep up
         commands = team(seq)
-        rig.link.send(commands, encode_frame(seq, commands), seq * TICK_NS)
+        rig.link.send(commands, encode_frames(seq, commands), seq * TICK_NS)
     seqs: list[int] = []
     while not seqs or seqs[-1] != 999:
         async with asyncio.timeout(GUARD_S):
@@ -152,7 +152,7 @@ async def test_more_than_eleven_robots_go_in_two_frames_with_one_sequence(
     rig: Rig = await rig_factory(1)  # type: ignore[misc]
     await rig.wait_state("open")
     commands = team(5, n=16)
-    rig.link.send(commands, encode_frame(42, commands), 0)
+    rig.link.send(commands, encode_frames(42, commands), 0)
     async with asyncio.timeout(GUARD_S):
         first, second = (
             decode_frame((await rig.rf.get()).data),
@@ -160,7 +160,7 @@ async def test_more_than_eleven_robots_go_in_two_frames_with_one_sequence(
         )
     assert first.seq == second.seq == 42
     assert first.commands + second.commands == tuple(commands)
-    assert all(len(p) <= 100 for p in (encode_frame(42, commands[:11]),))
+    assert all(len(p) <= 100 for p in encode_frames(42, commands))
 
 
 async def test_garbage_and_bad_frames_from_the_module_are_skipped(
@@ -173,7 +173,7 @@ async def test_garbage_and_bad_frames_from_the_module_are_skipped(
         if seq >= 10:  # then garbage, some of it with false start bytes, before every frame
             rig.emu.write_raw(b"\x00noise\x7e\x00" if seq % 2 else b"\xff\xfe")
         commands = team(seq)
-        rig.link.send(commands, encode_frame(seq, commands), seq * TICK_NS)
+        rig.link.send(commands, encode_frames(seq, commands), seq * TICK_NS)
         async with asyncio.timeout(GUARD_S):
             assert decode_frame((await rig.rf.get()).data).seq == seq
         if seq == 9:
@@ -195,7 +195,7 @@ async def test_tx_status_counts_cca_failures_and_missing_acks(
     rig.emu.drop_rf(2)
     for seq in range(10):
         commands = team(seq, n=3)
-        rig.link.send(commands, encode_frame(seq, commands), seq * TICK_NS)
+        rig.link.send(commands, encode_frames(seq, commands), seq * TICK_NS)
         await until(lambda s=seq: statuses(rig) == s + 1)  # type: ignore[misc]
     c = rig.link.status().counters
     assert (c["tx_cca_failure"], c["tx_no_ack"], c["tx_ok"]) == (3, 2, 5)
@@ -216,7 +216,7 @@ async def test_unplug_during_a_burst_is_detected_at_once_and_the_link_comes_back
         nonlocal seq
         while True:
             commands = team(seq)
-            rig.link.send(commands, encode_frame(seq, commands), seq * TICK_NS)
+            rig.link.send(commands, encode_frames(seq, commands), seq * TICK_NS)
             seq += 1
             await asyncio.sleep(0.002)  # pacing of the burst, not synchronisation
 
@@ -307,7 +307,7 @@ async def test_refuses_a_module_in_the_other_api_mode(rig_factory: Callable[...,
     await rig.wait_state("down")
     status = rig.link.status()
     assert "API mode 1" in status.detail and "radio.api_mode is 2" in status.detail
-    rig.link.send(team(0), encode_frame(0, team(0)), 0)
+    rig.link.send(team(0), encode_frames(0, team(0)), 0)
     assert rig.link.status().counters["dropped_down"] == 1
     assert rig.emu.counters.rf_delivered == 0
 
@@ -329,7 +329,7 @@ async def test_missing_port_retries_with_backoff(tmp_path: Path) -> None:
     link = XBeeLink(cfg)
     task = asyncio.create_task(link.run())
     await until(lambda: link.status().counters.get("reopen_attempts", 0) >= 4)
-    link.send(team(0), encode_frame(0, team(0)), 0)
+    link.send(team(0), encode_frames(0, team(0)), 0)
     status = link.status()
     assert status.state == "down" and "no-such-tty" in status.detail
     assert status.counters["dropped_down"] == 1
@@ -371,7 +371,7 @@ async def _open_raw(port: str) -> tuple[asyncio.StreamReader, asyncio.StreamWrit
 async def test_null_link_counts_and_factory_picks_backends() -> None:
     null = make_link(RadioSettings(backend="none"), "blue")
     assert isinstance(null, NullLink)
-    null.send([], b"", 0)
+    null.send([], (), 0)
     assert null.status().counters["sent"] == 1 and null.status().state == "disabled"
     await null.close()
     await null.run()  # returns at once after close()
@@ -391,7 +391,7 @@ async def test_corrupted_rf_is_caught_by_the_payload_crc_and_replies_are_counted
     rig.emu.corrupt_rf(1)
     for seq in range(2):
         commands = team(seq)
-        rig.link.send(commands, encode_frame(seq, commands), seq * TICK_NS)
+        rig.link.send(commands, encode_frames(seq, commands), seq * TICK_NS)
         async with asyncio.timeout(GUARD_S):
             got = await rig.rf.get()
         if seq == 0:

@@ -57,7 +57,7 @@ def test_same_inputs_same_outputs() -> None:
     b = _run(TickCore(_cfg()), 60, control=GOTO)
     assert [o.commands for o in a] == [o.commands for o in b]
     assert [o.decisions for o in a] == [o.decisions for o in b]
-    assert [o.payload for o in a] == [o.payload for o in b]
+    assert [o.frames for o in a] == [o.frames for o in b]
 
 
 def test_robots_head_for_their_goals() -> None:
@@ -74,7 +74,7 @@ def test_robots_head_for_their_goals() -> None:
     want = math.atan2(aim_y - robot.y, aim_x - robot.x)
     got = math.atan2(vy, vx)
     assert abs(math.remainder(got - want, math.tau)) < 0.2
-    frame = decode_frame(last.payload)
+    frame = decode_frame(last.frames[0])
     assert [c.id for c in frame.commands] == [c.id for c in last.commands]
 
 
@@ -162,6 +162,6 @@ def test_a_failed_step_stops_everyone_and_reports_once() -> None:
         (1, True),
         (2, True),
     ]
-    assert decode_frame(first.payload).seq + 1 == decode_frame(again.payload).seq
+    assert decode_frame(first.frames[0]).seq + 1 == decode_frame(again.frames[0]).seq
     assert first.new_errors == ("tick: RuntimeError: x",) and again.new_errors == ()
     assert again.counts["tick_errors"] == 2

@@ -23,7 +23,7 @@ from typing import Any
 from ..radio import xbee
 from ..radio.emulator import RfPayload, XBeeEmulator
 from ..radio.link import XBeeLink
-from ..radio.payload import encode_frame
+from ..radio.payload import encode_frame, encode_frames
 from ..radio.types import RobotCommand
 from ..settings import RadioSettings
 from ..stats import median, percentile
@@ -101,9 +101,9 @@ async def _bench_mode(mode: int, ticks: int, target: str) -> dict[str, Any]:
                     got.get_nowait()
                 for tick in range(ticks):
                     commands = _commands(tick)
-                    payload = encode_frame(tick, commands)
+                    frames = encode_frames(tick, commands)
                     t0 = timer()
-                    link.send(commands, payload, tick * 16_000_000)
+                    link.send(commands, frames, tick * 16_000_000)
                     send_us.append((timer() - t0) / 1e3)
                     async with asyncio.timeout(5.0):
                         await got.get()

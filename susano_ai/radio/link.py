@@ -1,10 +1,10 @@
 """The radio link: one small interface for the XBee, the simulators and no radio at all.
 
-The tick calls ``link.send(commands, payload, now_ns)`` once per tick with both the commands and
-their encoded payload (:func:`susano_ai.radio.payload.encode_frame`, done once by the tick so
-that the tick record holds the exact bytes): the XBee link transmits the payload, the simulator
-links translate the commands into their own protocols. ``send`` never blocks and never raises.
-``run()`` is the supervised I/O task (it returns only after ``close()``; cancellation ends it),
+The tick calls ``link.send(commands, frames, now_ns)`` once per tick with both the commands and
+the radio payloads that carry them (:func:`susano_ai.radio.payload.encode_frames`, done once by
+the tick so that the tick record holds the exact bytes): the XBee link transmits the payloads,
+the simulator links translate the commands into their own protocols. ``send`` never blocks and
+never raises. ``run()`` is the supervised I/O task (it returns only after ``close()``; cancellation ends it),
 ``status()`` a snapshot for the tick record.
 """
 
@@ -34,7 +34,7 @@ IDENTITY_COMMANDS = ("AP", "HV", "VR", "MY", "CH", "ID")
 
 
 class RadioLink(Protocol):
-    def send(self, commands: Sequence[RobotCommand], payload: bytes, now_ns: int) -> None:
+    def send(self, commands: Sequence[RobotCommand], frames: Sequence[bytes], now_ns: int) -> None:
         """Hand over this tick's commands; never blocks, never raises."""
         ...
 
@@ -63,7 +63,7 @@ class NullLink:
         self._counters: Counter[str] = Counter()
         self._closed = asyncio.Event()
 
-    def send(self, commands: Sequence[RobotCommand], payload: bytes, now_ns: int) -> None:
+    def send(self, commands: Sequence[RobotCommand], frames: Sequence[bytes], now_ns: int) -> None:
         self._counters["sent"] += 1
 
     def status(self) -> LinkStatus:
@@ -168,13 +168,13 @@ class XBeeLink:
                 self._on_state(state)
 
     # The tick side -----------------------------------------------------------------------
-    def send(self, commands: Sequence[RobotCommand], payload: bytes, now_ns: int) -> None:
+    def send(self, commands: Sequence[RobotCommand], frames: Sequence[bytes], now_ns: int) -> None:
         proto = self._proto
         if proto is None or self._state != "open":
             self._counters["dropped_down"] += 1
             return
         try:
-            data = self._frames(commands, payload)
+            data = self._frames(frames)
         except ValueError as exc:
             self._counters["rejected"] += 1
             self._detail = f"payload refused: {exc}"
@@ -196,12 +196,12 @@ class XBeeLink:
         self._frame_id = self._frame_id % 255 + 1
         return self._frame_id
 
-    def _frames(self, commands: Sequence[RobotCommand], payload: bytes) -> bytes:
-        if len(payload) <= pl.MAX_RF_PAYLOAD:
-            parts = [payload]
-        else:
-            seq = int.from_bytes(payload[2:4], "little") if len(payload) >= 4 else 0
-            parts = [pl.encode_frame(seq, group) for group in pl.split_commands(commands)]
+    def _frames(self, parts: Sequence[bytes]) -> bytes:
+        for part in parts:
+            if len(part) > pl.MAX_RF_PAYLOAD:
+                raise ValueError(
+                    f"{len(part)}-byte payload, an RF frame carries {pl.MAX_RF_PAYLOAD}"
+                )
         api_mode = self.settings.api_mode
         dest = self.settings.address64
         out = b""

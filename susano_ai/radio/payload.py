@@ -172,6 +172,12 @@ def split_commands(
     return [commands[i : i + per_frame] for i in range(0, len(commands), per_frame)]
 
 
+def encode_frames(seq: int, commands: Sequence[RobotCommand]) -> tuple[bytes, ...]:
+    """One tick's commands as the radio payloads that carry them: one payload for up to 11
+    robots, more (each with the same ``seq``) when they do not fit one RF frame."""
+    return tuple(encode_frame(seq, group) for group in split_commands(commands))
+
+
 def decode_frame(data: bytes | bytearray | memoryview) -> RadioFrame:
     """Decode one payload, or raise :class:`PayloadError` saying why it is refused."""
     raw = bytes(data)

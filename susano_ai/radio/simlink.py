@@ -129,7 +129,7 @@ class _UdpLink:
     def _on_datagram(self, data: bytes) -> None:
         self._counters["rx_unexpected"] += 1
 
-    def send(self, commands: Sequence[RobotCommand], payload: bytes, now_ns: int) -> None:
+    def send(self, commands: Sequence[RobotCommand], frames: Sequence[bytes], now_ns: int) -> None:
         transport = self._transport
         if transport is None:
             self._counters["dropped_down"] += 1

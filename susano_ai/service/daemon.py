@@ -175,7 +175,7 @@ class Daemon:
             elapsed_s = (now - self._t_first_ns) / 1e9
             self._control.extend(self._script.step(elapsed_s, out.decisions))
         p0 = time.perf_counter_ns()
-        self._link.send(out.commands, out.payload, now)
+        self._link.send(out.commands, out.frames, now)
         p1 = time.perf_counter_ns()
         rec = self._recorder
         record_inputs(rec, inputs, now)

@@ -22,7 +22,7 @@ from ..config import Config
 from ..field import FieldGeometry
 from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
-from ..radio.payload import encode_frame
+from ..radio.payload import encode_frames
 from ..radio.types import RobotCommand
 from ..referee import RefereeDecoder, RefereeState
 from ..settings import PlannerSettings
@@ -71,7 +71,7 @@ class TickOutput:
     world: WorldState | None
     decisions: tuple[Decision, ...]
     commands: tuple[RobotCommand, ...]
-    payload: bytes  # the radio payload carrying ``commands`` (docs/radio.md)
+    frames: tuple[bytes, ...]  # the radio payloads carrying ``commands`` (docs/radio.md)
     vision_age_ns: int
     stage_ns: Mapping[str, int]
     counts: Mapping[str, int]
@@ -101,7 +101,7 @@ class TickOutput:
             referee_command=self.referee_command,
             world=self.world,
             decisions=self.decisions,
-            radio_frames=(self.payload,),
+            radio_frames=self.frames,
             link=link,
             stage_ns={**self.stage_ns, **(stage_ns or {})},
             counts={**self.counts, **(counts or {})},
@@ -236,7 +236,7 @@ class TickCore:
         stage["plan"] = p3 - p2
 
         ordered = tuple(commands[rid] for rid in sorted(commands)[:MAX_ROBOTS_PER_FRAME])
-        payload = encode_frame(self._seq, ordered)
+        frames = encode_frames(self._seq, ordered)
         self._seq = (self._seq + 1) & 0xFFFF
         stage["encode"] = perf() - p3
 
@@ -256,7 +256,7 @@ class TickCore:
             world=world,
             decisions=tuple(decisions),
             commands=ordered,
-            payload=payload,
+            frames=frames,
             vision_age_ns=vision_age,
             stage_ns=stage,
             counts=counts,
@@ -274,7 +274,7 @@ class TickCore:
         """What a tick outputs when ``step`` itself raised: every robot stops (safety "halt"),
         the error is in the record, and the next tick tries again."""
         commands = self.stop_commands()
-        payload = encode_frame(self._seq, commands)
+        frames = encode_frames(self._seq, commands)
         self._seq = (self._seq + 1) & 0xFFFF
         self.counts["tick_errors"] += 1
         new = () if error in self._reported else (error,)
@@ -288,7 +288,7 @@ class TickCore:
             world=None,
             decisions=(),
             commands=commands,
-            payload=payload,
+            frames=frames,
             vision_age_ns=-1 if self._last_vision_ns is None else t_ns - self._last_vision_ns,
             stage_ns={},
             counts=dict(self.counts),
