@@ -4,8 +4,8 @@ The tick calls ``link.send(commands, frames, now_ns)`` once per tick with both t
 the radio payloads that carry them (:func:`susano_ai.radio.payload.encode_frames`, done once by
 the tick so that the tick record holds the exact bytes): the XBee link transmits the payloads,
 the simulator links translate the commands into their own protocols. ``send`` never blocks and
-never raises. ``run()`` is the supervised I/O task (it returns only after ``close()``; cancellation ends it),
-``status()`` a snapshot for the tick record.
+never raises. ``run()`` is the supervised I/O task (it returns only after ``close()``;
+cancellation ends it), ``status()`` a snapshot for the tick record.
 """
 
 from __future__ import annotations
