@@ -2,21 +2,25 @@
 
 from __future__ import annotations
 
+import ast
 import asyncio
 import time
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import get_args
 
 import pytest
 
 from susano_ai.clock import ManualClock
+from susano_ai.radio.backends import BACKENDS, make_link
+from susano_ai.radio.base import NullLink
 from susano_ai.radio.emulator import RfPayload, XBeeEmulator
-from susano_ai.radio.link import NullLink, XBeeLink, make_link
+from susano_ai.radio.link import XBeeLink
 from susano_ai.radio.payload import decode_frame, encode_frames
 from susano_ai.radio.simlink import GrSimLink, SimProtocolLink
 from susano_ai.radio.types import RobotCommand
-from susano_ai.settings import RadioSettings
+from susano_ai.settings import RadioBackend, RadioSettings
 
 TICK_NS = 16_000_000
 GUARD_S = 5.0
@@ -368,6 +372,38 @@ async def _open_raw(port: str) -> tuple[asyncio.StreamReader, asyncio.StreamWrit
     return reader, writer
 
 
+async def test_send_writes_exactly_the_payloads_it_is_given_one_frame_each(
+    rig_factory: Callable[..., object],
+) -> None:
+    rig: Rig = await rig_factory(2)  # type: ignore[misc]
+    await rig.wait_state("open")
+    payloads = (b"\x7e\x7d\x11\x13", bytes(range(100)), b"")
+    rig.link.send([], payloads, 0)
+    async with asyncio.timeout(GUARD_S):
+        got = [await rig.rf.get() for _ in payloads]
+    assert tuple(p.data for p in got) == payloads
+    ids = [p.frame_id for p in got]
+    assert len(set(ids)) == 3 and 0 not in ids  # one frame, one frame id each
+    await until(lambda: statuses(rig) == 3)
+    assert rig.link.status().counters["sent"] == 1  # one tick
+
+
+async def test_a_payload_over_100_bytes_is_counted_as_rejected_never_raised(
+    rig_factory: Callable[..., object],
+) -> None:
+    rig: Rig = await rig_factory(1)  # type: ignore[misc]
+    await rig.wait_state("open")
+    rig.link.send([], (b"fits", bytes(101)), 0)  # the whole tick is refused, nothing written
+    status = rig.link.status()
+    assert status.counters["rejected"] == 1 and status.counters.get("sent", 0) == 0
+    assert status.detail == "payload refused: 101-byte payload, an RF frame carries 100"
+    commands = team(1)
+    rig.link.send(commands, encode_frames(1, commands), TICK_NS)
+    async with asyncio.timeout(GUARD_S):
+        assert decode_frame((await rig.rf.get()).data).seq == 1  # the next tick goes out
+    assert rig.emu.counters.rf_delivered == 1 and rig.link.status().state == "open"
+
+
 async def test_null_link_counts_and_factory_picks_backends() -> None:
     null = make_link(RadioSettings(backend="none"), "blue")
     assert isinstance(null, NullLink)
@@ -402,3 +438,67 @@ async def test_corrupted_rf_is_caught_by_the_payload_crc_and_replies_are_counted
             assert decode_frame(got.data).seq == 1
     rig.emu.send_rx16(b"\x7e\x11 battery ok", source=0x0003)
     await until(lambda: rig.link.status().counters.get("rx_rf", 0) == 1)
+
+
+def test_the_registry_names_every_backend_and_refuses_others() -> None:
+    assert set(BACKENDS) == set(get_args(RadioBackend))
+    with pytest.raises(ValueError, match="unknown radio backend 'pigeon'"):
+        make_link(replace(RadioSettings(), backend="pigeon"), "blue")  # type: ignore[arg-type]
+    made: list[tuple[str, object]] = []
+
+    def fake(settings: RadioSettings, team_color: str, log: object) -> NullLink:
+        made.append((team_color, log))
+        return NullLink()
+
+    link = make_link(RadioSettings(backend="xbee"), "yellow", "log", backends={"xbee": fake})
+    assert isinstance(link, NullLink) and made == [("yellow", "log")]
+
+
+def _radio_imports(path: Path) -> set[str]:
+    """The susano_ai.radio modules ``path`` imports, at the top or inside functions."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: from .x / from ..radio.x inside susano_ai/radio
+                base = ".".join(["susano_ai", "radio"][: 3 - node.level] + ([base] if base else []))
+            names = [base] + [f"{base}.{alias.name}" for alias in node.names]
+        else:
+            continue
+        found |= {n.removeprefix("susano_ai.radio.") for n in names if n.startswith(RADIO)}
+    return found & {p.stem for p in RADIO_DIR.glob("*.py")}
+
+
+RADIO = "susano_ai.radio."
+RADIO_DIR = Path(__file__).parent.parent / "susano_ai" / "radio"
+
+
+def test_radio_modules_import_no_cycle_and_the_session_does_no_io() -> None:
+    graph = {p.stem: _radio_imports(p) for p in RADIO_DIR.glob("*.py")}
+    assert graph["backends"] >= {"link", "simlink", "base"}
+    done: set[str] = set()
+
+    def visit(module: str, path: tuple[str, ...]) -> None:
+        assert module not in path, f"import cycle: {' -> '.join((*path, module))}"
+        if module not in done:
+            for imported in graph[module]:
+                visit(imported, (*path, module))
+            done.add(module)
+
+    for module in graph:
+        visit(module, ())
+    session = ast.parse((RADIO_DIR / "session.py").read_text())
+    top = {
+        name.split(".")[0]
+        for node in ast.walk(session)
+        for name in (
+            [a.name for a in node.names]
+            if isinstance(node, ast.Import)
+            else [node.module or ""]
+            if isinstance(node, ast.ImportFrom)
+            else []
+        )
+    }
+    assert not top & {"asyncio", "socket", "serial", "serial_asyncio", "threading", "time"}

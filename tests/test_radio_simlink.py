@@ -15,7 +15,7 @@ from susano_ai.proto import (
     ssl_simulation_robot_control_pb2,
     ssl_simulation_robot_feedback_pb2,
 )
-from susano_ai.radio.link import make_link
+from susano_ai.radio.backends import make_link
 from susano_ai.radio.simlink import GrSimLink, SimProtocolLink
 from susano_ai.radio.types import RobotCommand
 from susano_ai.settings import RadioSettings

@@ -1,10 +1,10 @@
 """``susano-ai bench radio``: the cost of one tick's radio output for 11 robots.
 
-Per tick: ``encode_frame`` (the payload), the XBee API frame (a TX16 broadcast built with
-digi-xbee's packet class, escaped in API mode 2), and ``os.write`` of the frame to a
+Per tick: ``encode_frame`` (the payload), the XBee API frame (``XBeeSession.transmit``: a TX16
+broadcast with the next frame id, escaped in API mode 2), and ``os.write`` of the frame to a
 pseudo-terminal with the emulated XBee reading the other end (or to /dev/null). Between ticks
 the benchmark waits, untimed, for the emulator to receive the frame, as the 16 ms tick would.
-A second pass times ``XBeeLink.send`` itself (frame building plus the hand-off to the
+A second pass times ``XBeeLink.send`` itself (the session's framing plus the hand-off to the
 pyserial-asyncio transport, whose write happens right after in the event loop).
 Medians and 99th percentiles in µs; the target is a total under 50 µs.
 """
@@ -20,10 +20,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..radio import xbee
 from ..radio.emulator import RfPayload, XBeeEmulator
 from ..radio.link import XBeeLink
 from ..radio.payload import encode_frame, encode_frames
+from ..radio.session import XBeeSession
 from ..radio.types import RobotCommand
 from ..settings import RadioSettings
 from ..stats import median, percentile
@@ -62,6 +62,7 @@ async def _bench_mode(mode: int, ticks: int, target: str) -> dict[str, Any]:
     write_us: list[float] = []
     total_us: list[float] = []
     send_us: list[float] = []
+    session = XBeeSession(RadioSettings(api_mode=mode))
     await emu.start()
     try:
         fd = os.open(target if target == "/dev/null" else emu.port, os.O_RDWR | os.O_NOCTTY)
@@ -71,7 +72,7 @@ async def _bench_mode(mode: int, ticks: int, target: str) -> dict[str, Any]:
                 t0 = timer()
                 payload = encode_frame(tick, commands)
                 t1 = timer()
-                frame = xbee.tx16(payload, frame_id=tick % 255 + 1, api_mode=mode)
+                frame = session.transmit((payload,))
                 t2 = timer()
                 os.write(fd, frame)
                 t3 = timer()

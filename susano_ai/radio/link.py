@@ -1,11 +1,11 @@
-"""The radio link: one small interface for the XBee, the simulators and no radio at all.
+"""The XBee link: the serial port, the latest-only write slot, the reopen loop, nothing else.
 
-The tick calls ``link.send(commands, frames, now_ns)`` once per tick with both the commands and
-the radio payloads that carry them (:func:`susano_ai.radio.payload.encode_frames`, done once by
-the tick so that the tick record holds the exact bytes): the XBee link transmits the payloads,
-the simulator links translate the commands into their own protocols. ``send`` never blocks and
-never raises. ``run()`` is the supervised I/O task (it returns only after ``close()``;
-cancellation ends it), ``status()`` a snapshot for the tick record.
+Everything the XBee protocol decides (frame ids, the AT identity handshake and its verdict, TX16 /
+TX64 framing and the payload size check, parsing and counting what the module sends back) is in
+the sans-I/O :class:`susano_ai.radio.session.XBeeSession`; :class:`XBeeLink` moves its bytes
+through pyserial-asyncio, passes it the time, and acts on its events. The interface it
+implements is :class:`susano_ai.radio.base.RadioLink`; ``make_link`` is in
+:mod:`susano_ai.radio.backends`.
 """
 
 from __future__ import annotations
@@ -13,38 +13,28 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import serial
 import serial_asyncio
 import structlog
 
-from susano_ai.radio import payload as pl
-from susano_ai.radio import xbee
+from susano_ai.radio.session import (
+    Identified,
+    PayloadRejected,
+    SessionEvent,
+    XBeeSession,
+    describe,
+)
 from susano_ai.radio.types import LinkStatus, RobotCommand
 from susano_ai.settings import RadioSettings
 
-LinkState = str  # "open", "opening", "down", "disabled"
+LinkState = str  # "open", "opening", "down"
 _ExceptionHandler = Callable[[asyncio.AbstractEventLoop, dict[str, Any]], object]
-
-IDENTITY_COMMANDS = ("AP", "HV", "VR", "MY", "CH", "ID")
-
-
-class RadioLink(Protocol):
-    def send(self, commands: Sequence[RobotCommand], frames: Sequence[bytes], now_ns: int) -> None:
-        """Hand over this tick's commands; never blocks, never raises."""
-        ...
-
-    def status(self) -> LinkStatus: ...
-
-    async def run(self) -> None:
-        """The link's I/O task: opens, serves, reopens; returns after ``close()``."""
-        ...
-
-    async def close(self) -> None: ...
 
 
 def _exists(path: str) -> bool:
@@ -56,28 +46,8 @@ class LinkRefused(Exception):
     """The device answered but is not usable as configured (wrong API mode, no answer)."""
 
 
-class NullLink:
-    """Backend "none": counts frames and sends nothing."""
-
-    def __init__(self) -> None:
-        self._counters: Counter[str] = Counter()
-        self._closed = asyncio.Event()
-
-    def send(self, commands: Sequence[RobotCommand], frames: Sequence[bytes], now_ns: int) -> None:
-        self._counters["sent"] += 1
-
-    def status(self) -> LinkStatus:
-        return LinkStatus("none", "disabled", dict(self._counters))
-
-    async def run(self) -> None:
-        await self._closed.wait()
-
-    async def close(self) -> None:
-        self._closed.set()
-
-
 class _SerialProtocol(asyncio.Protocol):
-    """The byte edge of the XBee link: feeds the framer, holds the latest-only write slot."""
+    """The byte edge of the XBee link: feeds the session, holds the latest-only write slot."""
 
     def __init__(self, link: XBeeLink) -> None:
         self.link = link
@@ -97,7 +67,7 @@ class _SerialProtocol(asyncio.Protocol):
             self.made.set_result(None)
 
     def data_received(self, data: bytes) -> None:
-        self.link._on_frames(self.link._framer.feed(data))
+        self.link._on_data(data)
 
     def connection_lost(self, exc: Exception | None) -> None:
         self.link._on_lost(exc)
@@ -135,9 +105,9 @@ class _SerialProtocol(asyncio.Protocol):
 class XBeeLink:
     """An XBee 802.15.4 module on a serial port, in API mode 1 or 2 (``radio.api_mode``).
 
-    Each tick's payload goes out as a TX16 broadcast (``radio.address64`` = 0xFFFF) or a TX64
-    unicast frame; more than 11 robots are split into several frames with the same sequence
-    number. While the port is down frames are dropped and counted, never queued."""
+    Each RF payload of a tick goes out as its own TX16 broadcast (``radio.address64`` = 0xFFFF)
+    or TX64 unicast frame, all of a tick's frames in one write. While the port is down frames
+    are dropped and counted, never queued. ``clock`` (monotonic ns) times the handshake."""
 
     backend = "xbee"
 
@@ -146,20 +116,25 @@ class XBeeLink:
         settings: RadioSettings,
         log: Any = None,
         on_state: Callable[[str], None] | None = None,
+        clock: Callable[[], int] = time.monotonic_ns,
     ) -> None:
         self.settings = settings
         self._log = log if log is not None else structlog.get_logger("radio")
         self._on_state = on_state
+        self._clock = clock
+        self._session = XBeeSession(settings)
         self._counters: Counter[str] = Counter()
         self._state: LinkState = "down"
         self._detail = ""
-        self._framer = xbee.XBeeFramer(api_mode=settings.api_mode)
         self._proto: _SerialProtocol | None = None
-        self._frame_id = 0
-        self._at_waiting: dict[int, asyncio.Future[xbee.AtResponse]] = {}
+        self._handshake: asyncio.Future[SessionEvent] | None = None
         self._closed = False
         self._close_event: asyncio.Event | None = None
-        self.identity: dict[str, int] = {}
+
+    @property
+    def identity(self) -> dict[str, int]:
+        """The module's answers to the identity queries (empty before the first open)."""
+        return self._session.identity
 
     def _set_state(self, state: LinkState) -> None:
         if state != self._state:
@@ -174,8 +149,8 @@ class XBeeLink:
             self._counters["dropped_down"] += 1
             return
         try:
-            data = self._frames(frames)
-        except ValueError as exc:
+            data = self._session.transmit(frames)
+        except PayloadRejected as exc:
             self._counters["rejected"] += 1
             self._detail = f"payload refused: {exc}"
             return
@@ -185,54 +160,18 @@ class XBeeLink:
 
     def status(self) -> LinkStatus:
         counters = dict(self._counters)
-        fc = self._framer.counters
-        counters["rx_frames"] = fc.frames
-        counters["rx_garbage_bytes"] = fc.garbage_bytes
-        counters["rx_bad_checksums"] = fc.bad_checksums
-        counters["rx_bad_frames"] = fc.bad_frames + fc.bad_lengths + fc.truncated
+        counters.update(self._session.counters())
         return LinkStatus(self.backend, self._state, counters, self._detail)
 
-    def _next_frame_id(self) -> int:
-        self._frame_id = self._frame_id % 255 + 1
-        return self._frame_id
-
-    def _frames(self, parts: Sequence[bytes]) -> bytes:
-        for part in parts:
-            if len(part) > pl.MAX_RF_PAYLOAD:
-                raise ValueError(
-                    f"{len(part)}-byte payload, an RF frame carries {pl.MAX_RF_PAYLOAD}"
-                )
-        api_mode = self.settings.api_mode
-        dest = self.settings.address64
-        out = b""
-        for part in parts:
-            fid = self._next_frame_id() if self.settings.tx_status else 0
-            if dest == xbee.BROADCAST16:
-                out += xbee.tx16(part, frame_id=fid, api_mode=api_mode)
-            else:
-                out += xbee.tx64(part, dest=dest, frame_id=fid, api_mode=api_mode)
-        return out
-
     # Callbacks from the protocol ---------------------------------------------------------
-    def _on_frames(self, frames: list[xbee.XBeeFrame]) -> None:
-        for frame in frames:
-            if isinstance(frame, xbee.TxStatus):
-                name = {
-                    xbee.TX_SUCCESS: "tx_ok",
-                    xbee.TX_NO_ACK: "tx_no_ack",
-                    xbee.TX_CCA_FAILURE: "tx_cca_failure",
-                }.get(frame.status, "tx_other")
-                self._counters[name] += 1
-            elif isinstance(frame, xbee.AtResponse):
-                waiter = self._at_waiting.pop(frame.frame_id, None)
-                if waiter is not None and not waiter.done():
-                    waiter.set_result(frame)
-                else:
-                    self._counters["rx_unexpected"] += 1
-            elif isinstance(frame, xbee.Rx16 | xbee.Rx64):
-                self._counters["rx_rf"] += 1
-            else:
-                self._counters["rx_unexpected"] += 1
+    def _on_data(self, data: bytes) -> None:
+        for event in self._session.receive(data, self._clock()):
+            self._on_event(event)
+
+    def _on_event(self, event: SessionEvent) -> None:
+        handshake = self._handshake
+        if handshake is not None and not handshake.done():
+            handshake.set_result(event)
 
     def _on_lost(self, exc: Exception | None) -> None:
         if self._proto is not None:
@@ -293,7 +232,7 @@ class XBeeLink:
         while not self._closed:
             path = self.port_path()
             try:
-                await self._session(path)
+                await self._serve(path)
                 delay = self.settings.reopen_min_s
             except (OSError, serial.SerialException, LinkRefused, ValueError) as exc:
                 self._set_state("down")
@@ -322,12 +261,12 @@ class XBeeLink:
             if path != failed_path or (not existed and _exists(path)):
                 return
 
-    async def _session(self, path: str) -> None:
+    async def _serve(self, path: str) -> None:
+        """One open of the port: identify the module, then serve until the port is lost."""
         if not path:
             raise LinkRefused("no serial port configured (radio.port / radio.port_file)")
         self._counters["reopen_attempts"] += 1
         self._set_state("opening")
-        self._framer.reset()
         loop = asyncio.get_running_loop()
         transport, proto = await serial_asyncio.create_serial_connection(
             loop, lambda: _SerialProtocol(self), path, baudrate=self.settings.baudrate
@@ -346,56 +285,36 @@ class XBeeLink:
             self._set_state("down")
             if not transport.is_closing():
                 transport.abort()
-            for waiter in self._at_waiting.values():
-                waiter.cancel()
-            self._at_waiting.clear()
+            self._session.disconnect()
+            if self._handshake is not None:
+                self._handshake.cancel()
+                self._handshake = None
 
     async def _identify(self, proto: _SerialProtocol, path: str) -> None:
-        loop = asyncio.get_running_loop()
-        waiters: dict[str, asyncio.Future[xbee.AtResponse]] = {}
-        out = b""
-        for command in IDENTITY_COMMANDS:
-            fid = self._next_frame_id()
-            waiters[command] = self._at_waiting[fid] = loop.create_future()
-            out += xbee.encode(xbee.AtCommand(fid, command), self.settings.api_mode)
-        proto.write(out)
-        deadline = loop.time() + self.settings.at_timeout_s
-        while not all(w.done() for w in waiters.values()):
-            left = deadline - loop.time()
-            if left <= 0 or proto.lost.done():
-                break
-            pending: list[asyncio.Future[Any]] = [
-                *(w for w in waiters.values() if not w.done()),
-                proto.lost,
-            ]
-            await asyncio.wait(pending, timeout=left, return_when=asyncio.FIRST_COMPLETED)
+        """Run the session's handshake: write its queries, wake it at its deadline."""
+        handshake = self._handshake = asyncio.get_running_loop().create_future()
+        proto.write(self._session.connect(self._clock()))
+        # The session's timer is set until the handshake has its verdict (which _on_event
+        # puts into ``handshake``, whether it came from the bytes read or from the timer).
+        while (due := self._session.timer()) is not None and not proto.lost.done():
+            left_ns = due - self._clock()
+            if left_ns > 0:
+                await asyncio.wait(
+                    (handshake, proto.lost),
+                    timeout=left_ns / 1e9,
+                    return_when=asyncio.FIRST_COMPLETED,
+                )
+            else:
+                for event in self._session.handle_timer(self._clock()):
+                    self._on_event(event)
+        self._handshake = None
         if proto.lost.done():
             raise LinkRefused("port closed while querying the module")
-        missing = [c for c, w in waiters.items() if not w.done() or w.cancelled()]
-        if missing:
-            raise LinkRefused(
-                f"no answer to AT {', '.join(missing)} within {self.settings.at_timeout_s} s "
-                f"(is it an XBee in API mode {self.settings.api_mode} at "
-                f"{self.settings.baudrate} baud?)"
-            )
-        identity: dict[str, int] = {}
-        for command, waiter in waiters.items():
-            response = waiter.result()
-            if response.status != xbee.AT_OK:
-                raise LinkRefused(f"AT {command} answered status {response.status}")
-            identity[command] = int.from_bytes(response.value, "big")
-        self.identity = identity
-        if identity["AP"] != self.settings.api_mode:
-            raise LinkRefused(
-                f"the module is in API mode {identity['AP']} (ATAP) but radio.api_mode is "
-                f"{self.settings.api_mode}: set ATAP={self.settings.api_mode} with XCTU or "
-                "change radio.api_mode"
-            )
-        self._detail = (
-            f"{path}: HV=0x{identity['HV']:04X} VR=0x{identity['VR']:04X} "
-            f"MY=0x{identity['MY']:04X} CH=0x{identity['CH']:02X} ID=0x{identity['ID']:04X} "
-            f"AP={identity['AP']}"
-        )
+        event = handshake.result()
+        if not isinstance(event, Identified):
+            raise LinkRefused(event.reason)
+        identity = event.identity
+        self._detail = f"{path}: {describe(identity)}"
         self._log.info(
             "xbee open",
             port=path,
@@ -418,20 +337,4 @@ class XBeeLink:
         self._set_state("down")
 
 
-def make_link(settings: RadioSettings, team_color: str, log: Any = None) -> RadioLink:
-    """The link ``radio.backend`` names, for the team ``team_color`` ("blue" / "yellow")."""
-    if settings.backend == "xbee":
-        return XBeeLink(settings, log=log)
-    if settings.backend == "none":
-        return NullLink()
-    from susano_ai.radio.simlink import GrSimLink, SimProtocolLink
-
-    if settings.backend == "sim":
-        port = settings.sim_blue_port if team_color == "blue" else settings.sim_yellow_port
-        return SimProtocolLink(settings, settings.sim_host, port, log=log)
-    if settings.backend == "grsim":
-        return GrSimLink(settings, team_color == "yellow", log=log)
-    raise ValueError(f"unknown radio backend {settings.backend!r}")
-
-
-__all__ = ["LinkRefused", "LinkStatus", "NullLink", "RadioLink", "XBeeLink", "make_link"]
+__all__ = ["LinkRefused", "XBeeLink"]

@@ -27,8 +27,7 @@ from susano_ai.proto import (
     ssl_simulation_robot_control_pb2,
     ssl_simulation_robot_feedback_pb2,
 )
-from susano_ai.radio.link import LinkStatus
-from susano_ai.radio.types import RobotCommand
+from susano_ai.radio.types import LinkStatus, RobotCommand
 from susano_ai.settings import RadioSettings
 
 
