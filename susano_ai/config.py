@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 import types
 import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
@@ -40,8 +42,17 @@ from .settings import (
     VisionSettings,
 )
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = REPO_ROOT / "config"
+
+def _shipped_folder(package: str) -> Path:
+    """The folder of a data package shipped with susano-ai (installed as files, never zipped)."""
+    folder = resources.files(package)
+    if not isinstance(folder, Path):
+        raise RuntimeError(f"{package}: susano-ai must be installed as files, not zipped")
+    return folder
+
+
+# The repository's config/, installed as the package susano_ai.profiles (see pyproject.toml).
+CONFIG_DIR = _shipped_folder("susano_ai.profiles")
 FIELDS_DIR = CONFIG_DIR / "fields"
 DEFAULT_PROFILE = CONFIG_DIR / "default.toml"
 
@@ -101,12 +112,15 @@ def load_config(
     *,
     base: Path | None = DEFAULT_PROFILE,
 ) -> Config:
-    """Load ``base`` (the defaults profile), then ``paths`` in order, then ``overrides``."""
+    """Load ``base`` (the defaults profile), then ``paths`` in order, then ``overrides``.
+
+    Each of ``paths`` is a shipped profile by name (``"sim"``) or a file (see :func:`profile_path`).
+    """
     merged: dict[str, Any] = {}
     origin: dict[str, str] = {}
-    files = ([base] if base is not None else []) + [Path(p) for p in paths]
+    files = ([base] if base is not None else []) + [profile_path(p) for p in paths]
     for path in files:
-        _merge(merged, origin, _read_toml(path), str(path), "")
+        _merge(merged, origin, _read_profile(path), str(path), "")
     for item in overrides:
         key, value = _parse_override(item)
         _merge(merged, origin, _nest(key, value), f"--set {item}", "")
@@ -141,11 +155,39 @@ def _build_sections(merged: Mapping[str, Any], origin: Mapping[str, str]) -> dic
     }
 
 
-def load_field_profile(name: str, where: str = "field.profile") -> FieldGeometry:
-    """Read ``config/fields/NAME.toml`` (or a path to a TOML file) into a FieldGeometry."""
-    path = Path(name) if name.endswith(".toml") else FIELDS_DIR / f"{name}.toml"
+def is_shipped_name(value: str | Path) -> bool:
+    """A bare name (no folder, no ``.toml``) names a file shipped with susano-ai; anything else
+    is a path, relative to the current folder."""
+    if isinstance(value, Path):
+        return False
+    return not value.endswith(".toml") and "/" not in value and os.sep not in value
+
+
+def profile_path(value: str | Path) -> Path:
+    """A ``--config`` value: a shipped profile by name (``sim`` is config/sim.toml, found in the
+    installed package), or the path of a TOML file, relative to the current folder."""
+    if not is_shipped_name(value):
+        return Path(value)
+    path = CONFIG_DIR / f"{value}.toml"
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in FIELDS_DIR.glob("*.toml")))
+        raise ConfigError(
+            f"profile '{value}': no such shipped profile (shipped: {', '.join(profile_names())};"
+            " a file of your own is a path ending in .toml)"
+        )
+    return path
+
+
+def profile_names() -> list[str]:
+    """The profiles shipped with susano-ai, by name."""
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.toml"))
+
+
+def load_field_profile(name: str, where: str = "field.profile") -> FieldGeometry:
+    """Read a shipped field profile by name (config/fields/NAME.toml in the package), or a path
+    to a TOML file (relative to the current folder), into a FieldGeometry."""
+    path = FIELDS_DIR / f"{name}.toml" if is_shipped_name(name) else Path(name)
+    if not path.is_file():
+        known = ", ".join(field_profile_names())
         raise ConfigError(f"{where}: field.profile: no field profile '{name}' (known: {known})")
     data = _read_toml(path)
     data.setdefault("name", path.stem)
@@ -157,6 +199,15 @@ def load_field_profile(name: str, where: str = "field.profile") -> FieldGeometry
 
 def field_profile_names() -> list[str]:
     return sorted(p.stem for p in FIELDS_DIR.glob("*.toml"))
+
+
+def _read_profile(path: Path) -> dict[str, Any]:
+    if not path.is_absolute() and not path.exists():
+        raise ConfigError(
+            f"{path}: no such config file in {Path.cwd()} (shipped profiles are named without"
+            f" folder or .toml: {', '.join(profile_names())})"
+        )
+    return _read_toml(path)
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

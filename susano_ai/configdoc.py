@@ -25,18 +25,24 @@ _INTRO = """\
 
 Generated from `susano_ai/settings.py` by `susano-ai config --doc`; do not edit by hand.
 
-A configuration is TOML. Profiles load in order: `config/default.toml` first, then each
-`--config PATH` (later files override earlier ones), then each `--set KEY=VALUE` (values are TOML:
+A configuration is TOML. Profiles load in order: `default` first, then each `--config NAME|PATH`
+(later ones override earlier ones), then each `--set KEY=VALUE` (values are TOML:
 `--set vision.port=10020`, `--set team.color=yellow`, `--set 'team.robot_ids=[1, 2]'`). Every key
 is checked at start: an unknown key, a wrong type or a value out of range stops the program with
-one line that names the key and the file. `susano-ai config --config config/sim.toml` prints the
+one line that names the key and the file. `susano-ai config --config sim` prints the
 configuration that results.
 
-Profiles shipped in `config/`: `default.toml` (always loaded first), `match.toml` (a venue: real
-SSL-Vision, game controller and USB XBee), `sim.toml` (everything on loopback for the embedded
-simulator), `sim-slippery.toml` (an overlay for a slippery field), `fields/*.toml` (field
-geometries: `div-a-2026`, `div-b-2026`, `div-a-2019`), `scenarios/*.toml` (benchmark and
-simulator scenarios, see docs/planner.md).
+A bare name (`--config sim`, `field.profile = "div-b-2026"`, `--scenario paper-fig13`) is a file
+shipped with susano-ai: the repository's `config/`, installed inside the package, so it is found
+from any folder, from a checkout or a wheel. Anything with a folder or ending in `.toml` is a path,
+relative to the current folder (`--config my-match.toml`, `--scenario path/to/mine.toml`); so are
+`recording.dir` and the files given to `replay` and `plot`. An unknown name lists the shipped
+ones. Shipped profiles: `default` (always loaded first), `match` (a venue: real SSL-Vision, game
+controller and USB XBee), `sim` (everything on loopback for the embedded simulator),
+`sim-slippery` (an overlay for a slippery field); field geometries `config/fields/`:
+`div-a-2026`, `div-b-2026`, `div-a-2019`; scenarios `config/scenarios/` (benchmark and simulator
+scenarios, see docs/planner.md). `susano-ai config --config match > my-match.toml` writes a
+complete profile (every key) to edit.
 """
 
 

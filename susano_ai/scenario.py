@@ -4,7 +4,7 @@ the planner benchmark, the embedded simulator and the daemon's scenario goal sou
 Format (mm, rad, m/s, s)::
 
     name = "paper-fig12a"           # optional, defaults to the file name
-    field = "div-a-2019"            # a field profile (config/fields/NAME.toml) or a .toml path
+    field = "div-a-2019"            # a shipped field profile by name, or a .toml path
     timeout_s = 15.0                # optional, default 20
     speed_cap = 3.0                 # optional rule cap in force for the whole run (m/s)
     description = "..."             # optional
@@ -38,10 +38,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import CONFIG_DIR, ConfigError, load_field_profile
+from .config import CONFIG_DIR, ConfigError, is_shipped_name, load_field_profile
 from .field import FieldGeometry
 
-SCENARIOS_DIR = CONFIG_DIR / "scenarios"
+SCENARIOS_DIR = CONFIG_DIR / "scenarios"  # the shipped ones (config/scenarios/ in the repository)
 
 Point = tuple[float, float]
 
@@ -193,15 +193,18 @@ def load_scenarios(path: str | Path) -> list[Scenario]:
 
 
 def find_scenario(name_or_path: str) -> Scenario:
-    """A scenario by path, or by bare name from config/scenarios/NAME.toml."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.is_file():
-        return load_scenario(p)
+    """A shipped scenario by bare name (config/scenarios/NAME.toml in the installed package), or
+    a scenario file by path, relative to the current folder."""
+    if not is_shipped_name(name_or_path):
+        return load_scenario(name_or_path)
     candidate = SCENARIOS_DIR / f"{name_or_path}.toml"
     if candidate.is_file():
         return load_scenario(candidate)
     names = ", ".join(sorted(f.stem for f in SCENARIOS_DIR.glob("*.toml")))
-    raise ConfigError(f"scenario '{name_or_path}': not found (known: {names})")
+    raise ConfigError(
+        f"scenario '{name_or_path}': not found (shipped: {names}; a file of your own is a path"
+        " ending in .toml)"
+    )
 
 
 def _robot(item: Any, where: str, key: str, default_id: int) -> ScenarioRobot:

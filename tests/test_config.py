@@ -6,7 +6,14 @@ from pathlib import Path
 
 import pytest
 
-from susano_ai.config import CONFIG_DIR, ConfigError, field_profile_names, load_config
+from susano_ai.config import (
+    CONFIG_DIR,
+    FIELDS_DIR,
+    ConfigError,
+    field_profile_names,
+    load_config,
+    profile_names,
+)
 
 SIM = CONFIG_DIR / "sim.toml"
 
@@ -92,3 +99,38 @@ def test_config_round_trips_through_plain_data() -> None:
     assert again == cfg
     with pytest.raises(ConfigError, match="no field geometry"):
         config_from_dict({k: v for k, v in cfg.to_dict().items() if k != "geometry"})
+
+
+def test_shipped_profiles_by_name_from_any_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # nowhere near the repository's config/
+    assert {"default", "match", "sim", "sim-slippery"} <= set(profile_names())
+    assert load_config(["sim"]) == load_config([SIM])
+    assert (
+        load_config(["sim", "sim-slippery"]).sim.friction_accel
+        < load_config([SIM]).sim.friction_accel
+    )
+    assert load_config(["match"]).sources[-1] == str(CONFIG_DIR / "match.toml")
+    with pytest.raises(ConfigError) as info:
+        load_config(["nope"])
+    assert "profile 'nope': no such shipped profile (shipped: default, match, sim" in str(
+        info.value
+    )
+
+
+def test_profile_paths_are_relative_to_the_current_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine.toml").write_text('[team]\ncolor = "yellow"\n[field]\nprofile = "f.toml"\n')
+    (tmp_path / "f.toml").write_text((FIELDS_DIR / "div-b-2026.toml").read_text())
+    cfg = load_config(["sim", "mine.toml"])
+    assert cfg.team.color == "yellow" and cfg.geometry.length == 9000
+    assert cfg.sources[-1] == "mine.toml"
+    # config/sim.toml is a path: from here it does not exist, and the error says what to do.
+    with pytest.raises(ConfigError) as info:
+        load_config(["config/sim.toml"])
+    message = str(info.value)
+    assert message.startswith(f"config/sim.toml: no such config file in {tmp_path}")
+    assert "named without folder or .toml: default, match, sim" in message

@@ -120,3 +120,22 @@ def test_find_and_load_shipped_scenarios(tmp_path: Path) -> None:
         find_scenario("no-such-scenario")
     with pytest.raises(ConfigError, match=r"no \*\.toml"):
         load_scenarios(tmp_path)
+
+
+def test_scenario_names_are_shipped_and_paths_are_relative_to_the_current_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # nowhere near the repository's config/
+    shipped = find_scenario("sim-default")
+    assert shipped.source == str(SCENARIOS_DIR / "sim-default.toml")
+    (tmp_path / "mine.toml").write_text(GOOD)
+    assert find_scenario("mine.toml").name == "t"
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "other").write_text(GOOD)  # a folder makes it a path, .toml or not
+    assert find_scenario("sub/other").source == "sub/other"
+    with pytest.raises(ConfigError) as info:
+        find_scenario("mine")  # a bare name is a shipped scenario, never a file here
+    assert "scenario 'mine': not found (shipped: " in str(info.value)
+    assert "sim-default" in str(info.value)
+    with pytest.raises(ConfigError, match="no such scenario file"):
+        find_scenario("config/scenarios/sim-default.toml")

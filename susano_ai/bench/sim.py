@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.robots <= 11 or not 0.1 <= args.seconds <= 3600.0:
         print("susano-ai bench sim: --robots 1..11 and --seconds 0.1..3600", flush=True)
         return 2
-    config = config_from_args(args, default_profiles=("config/sim.toml",))
+    config = config_from_args(args, default_profiles=("sim",))
     config = replace(config, sim=replace(config.sim, robots_per_team=args.robots))
     core = SimulatorCore(config)
     cmds = [RobotCommand(i, forward=1.0, angular=1.0) for i in range(args.robots)]

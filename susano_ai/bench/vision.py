@@ -1,8 +1,9 @@
 """``susano-ai bench vision``: the cost of decoding and tracking one camera packet.
 
-Replays the grSim capture (tests/data/grsim-divA-static-5s.log, 1,177 packets from four cameras,
-22 robots) through a fresh VisionDecoder and Tracker, timing ``decode`` + ``Tracker.update`` per
-packet and ``Tracker.predict`` per packet, and reports medians and 99th percentiles in µs.
+Replays an SSL log file (by default the grSim capture shipped in the package,
+susano_ai/data/grsim-divA-static-5s.log: 1,177 packets from four cameras, 22 robots) through a
+fresh VisionDecoder and Tracker, timing ``decode`` + ``Tracker.update`` per packet and
+``Tracker.predict`` per packet, and reports medians and 99th percentiles in µs.
 """
 
 from __future__ import annotations
@@ -11,27 +12,30 @@ import argparse
 import json
 import sys
 import time
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from ..commands import config_from_args
-from ..config import CONFIG_DIR, REPO_ROOT, Config, load_config
+from ..config import Config, load_config
 from ..logfile import TYPE_VISION_2014, LogReader
 from ..stats import median, percentile
 from ..tracker import Tracker
 from ..vision.codec import VisionDecoder
 from ..vision.frames import CameraFrame
 
-CAPTURE = REPO_ROOT / "tests" / "data" / "grsim-divA-static-5s.log"
+# Shipped as package data (pyproject.toml); tests/data/ links to it.
+CAPTURE = Path(str(resources.files("susano_ai") / "data" / "grsim-divA-static-5s.log"))
 
 
 def run_vision_bench(
     path: str | Path | None = None, repeat: int = 5, cfg: Config | None = None
 ) -> dict[str, Any]:
     """Time decode+track and predict per camera packet over ``repeat`` passes of the capture,
-    with the tracker and field of ``cfg`` (default: config/sim.toml)."""
+    with the tracker and field of ``cfg`` (default: the shipped profile sim). ``path`` is an SSL
+    log file (default: the shipped grSim capture)."""
     if cfg is None:
-        cfg = load_config([CONFIG_DIR / "sim.toml"])
+        cfg = load_config(["sim"])
     reader = LogReader(path or CAPTURE)
     packets = [(r.t_ns, r.payload) for r in reader if r.type == TYPE_VISION_2014]
     if not packets:
@@ -76,7 +80,11 @@ def run_vision_bench(
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--file", default=None, metavar="PATH", help="an SSL log file (default: the grSim capture)"
+        "capture",
+        nargs="?",
+        default=None,
+        metavar="CAPTURE",
+        help="an SSL log file, relative to the current folder (default: the shipped grSim capture)",
     )
     parser.add_argument(
         "--repeat", type=int, default=5, metavar="N", help="passes over the file (5)"
@@ -88,9 +96,9 @@ def run(args: argparse.Namespace) -> int:
     if args.repeat < 1:
         print("susano-ai bench vision: --repeat must be at least 1", file=sys.stderr)
         return 2
-    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
+    cfg = config_from_args(args, default_profiles=("sim",))
     try:
-        result = run_vision_bench(args.file, args.repeat, cfg)
+        result = run_vision_bench(args.capture, args.repeat, cfg)
     except (OSError, ValueError) as exc:  # LogFileError is a ValueError
         print(f"susano-ai bench vision: {exc}", file=sys.stderr)
         return 1

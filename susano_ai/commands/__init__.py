@@ -4,21 +4,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
-from ..config import REPO_ROOT, Config, ConfigError, load_config
+from ..config import Config, ConfigError, load_config, profile_names
 
 
 def add_config_args(parser: argparse.ArgumentParser) -> None:
     """The options every subcommand takes."""
     group = parser.add_argument_group("configuration")
+    shipped = ", ".join(name for name in profile_names() if name != "default")
     group.add_argument(
         "--config",
-        metavar="PATH",
+        metavar="NAME|PATH",
         action="append",
         default=[],
-        help="a TOML profile (repeatable; later files override earlier ones), e.g. config/sim.toml",
+        help=f"a shipped profile by name ({shipped}) or a TOML file (repeatable; later ones "
+        "override earlier ones), e.g. --config sim",
     )
     group.add_argument(
         "--set",
@@ -33,10 +34,10 @@ def add_config_args(parser: argparse.ArgumentParser) -> None:
 def config_from_args(args: argparse.Namespace, default_profiles: tuple[str, ...] = ()) -> Config:
     """Load the configuration named on the command line; on a problem print one line, exit 2.
 
-    Without ``--config``, ``default_profiles`` are used (relative paths that do not exist from the
-    current folder are looked up in the repository, so ``config/sim.toml`` works from anywhere).
+    Without ``--config``, ``default_profiles`` are used. Each is a shipped profile by name
+    (found in the installed package, from any folder) or a path relative to the current folder.
     """
-    paths = list(args.config) or [_resolve(p) for p in default_profiles]
+    paths = list(args.config) or list(default_profiles)
     try:
         return load_config(paths, args.overrides)
     except ConfigError as exc:
@@ -53,10 +54,3 @@ def subparser(sub: Any, name: str, help_text: str, description: str) -> argparse
     )
     add_config_args(parser)
     return parser
-
-
-def _resolve(path: str) -> str:
-    p = Path(path)
-    if p.is_absolute() or p.exists():
-        return path
-    return str(REPO_ROOT / p)

@@ -18,7 +18,7 @@ def register(sub: Any) -> None:
         "result as TOML. With --doc, print the Markdown reference of every key instead\n"
         "(docs/configuration.md is this output).\n\n"
         "examples:\n"
-        "  susano-ai config --config config/sim.toml --set vision.port=10020\n"
+        "  susano-ai config --config sim --set vision.port=10020\n"
         "  susano-ai config --doc > docs/configuration.md",
     )
     p.add_argument("--doc", action="store_true", help="print the reference of every key")
@@ -29,6 +29,6 @@ def _config(args: argparse.Namespace) -> int:
     if args.doc:
         print(render_doc(), end="")
         return 0
-    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
+    cfg = config_from_args(args, default_profiles=("sim",))
     print(to_toml(cfg), end="")
     return 0

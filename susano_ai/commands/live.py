@@ -23,7 +23,7 @@ def register(sub: Any) -> None:
         "Send robot ROBOT to (X, Y) in the own frame (mm; our goal at negative x), with an\n"
         "optional final heading THETA (rad). The goal holds until another goto, `release`, or\n"
         "halt.\n\n"
-        "example: susano-ai goto 3 -1500 200 --config config/sim.toml",
+        "example: susano-ai goto 3 -1500 200 --config sim",
     )
     p.add_argument("robot", type=int, help="robot id, 0-15")
     p.add_argument("x", type=float, help="target x, mm (own frame)")
@@ -85,7 +85,7 @@ def _release(args: argparse.Namespace) -> int:
 
 
 def _send(args: argparse.Namespace, request: dict[str, Any]) -> int:
-    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
+    cfg = config_from_args(args, default_profiles=("sim",))
     path = default_socket_path(cfg.control.socket)
     try:
         answer = send_control(path, request)

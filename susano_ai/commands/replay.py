@@ -37,7 +37,7 @@ def register(sub: Any) -> None:
         "examples:\n"
         "  susano-ai replay recordings/susano-20261213-101500.mcap\n"
         "  susano-ai replay recordings/X.mcap --set planner.e_cr=350 --out recordings/tuned.mcap\n"
-        "  susano-ai replay match.log.gz --config config/match.toml --set team.color=yellow \\\n"
+        "  susano-ai replay match.log.gz --config my-match.toml --set team.color=yellow \\\n"
         "      --out recordings/match-replay.mcap",
     )
     p.add_argument("recording", type=Path, help="an MCAP recording or an SSL league log file")

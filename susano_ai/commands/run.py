@@ -20,15 +20,15 @@ def register(sub: Any) -> None:
         "recording.dir. Stop with Ctrl-C or SIGTERM: robots get stop frames, the recording is\n"
         "finished, exit 0. Live commands: susano-ai goto / halt / resume / status.\n\n"
         "examples:\n"
-        "  susano-ai run --config config/match.toml --set team.color=yellow\n"
-        "  susano-ai run --config config/sim.toml        (with `susano-ai simulator` running)",
+        "  susano-ai run --config my-match.toml --set team.color=yellow\n"
+        "  susano-ai run --config sim        (with `susano-ai simulator` running)",
     )
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--label", default="", help="added to the recording's file name")
     p.add_argument(
         "--scenario",
         metavar="NAME|PATH",
-        help="take the robots' targets from a scenario file (config/scenarios/NAME.toml)",
+        help="take the robots' targets from a scenario (a shipped one by name, or a file)",
     )
     p.set_defaults(func=_run)
 
@@ -36,8 +36,8 @@ def register(sub: Any) -> None:
 def _run(args: argparse.Namespace) -> int:
     if not args.config:
         print(
-            "susano-ai run: say which profile to run with: --config config/match.toml at a match,\n"
-            "  --config config/sim.toml against the embedded simulator",
+            "susano-ai run: say which profile to run with: --config match (or your copy of it)\n"
+            "  at a match, --config sim against the embedded simulator",
             file=sys.stderr,
         )
         return 2

@@ -26,13 +26,13 @@ Teleports go to the control port (SimulatorCommand, sim.control_port). Vision go
 SSL_WrapperPackets on sim.vision_group:sim.vision_port (loopback by default) with noise, latency
 and loss from the [sim] settings.
 
-Without --config the profile config/sim.toml is used. Add config/sim-slippery.toml after it for a
+Without --config the shipped profile sim is used. Add --config sim-slippery after it for a
 slippery field. Ctrl-C or SIGTERM ends it (exit code 0).
 
 examples:
   susano-ai simulator
   susano-ai simulator --scenario paper-fig12a --speed 2 --duration 30
-  susano-ai simulator --config config/sim.toml --config config/sim-slippery.toml --truth t.jsonl
+  susano-ai simulator --config sim --config sim-slippery --truth t.jsonl
 """
 
 
@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--scenario",
         metavar="NAME|PATH",
         help="start positions of own robots and opponents from a scenario "
-        "(config/scenarios/NAME.toml or a file); its field replaces field.profile",
+        "(a shipped one by name, or a .toml file); its field replaces field.profile",
     )
     parser.add_argument(
         "--speed",
@@ -99,7 +99,7 @@ async def _main(sim: Simulator, duration: float | None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    config = config_from_args(args, default_profiles=("config/sim.toml",))
+    config = config_from_args(args, default_profiles=("sim",))
     if args.speed is not None and not 0.01 <= args.speed <= 1000.0:
         print("susano-ai simulator: --speed must be within 0.01..1000", file=sys.stderr)
         return 2
