@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 from susano_ai.config import load_config
 from susano_ai.logfile import iter_log
 from susano_ai.tracker import Tracker, side_from_referee
+from susano_ai.vision.camera import FrameBuilder, Scene
 from susano_ai.vision.codec import VisionDecoder
 from susano_ai.vision.frames import CameraFrame, DetectedBall, DetectedRobot, GeometryFrame
-from susano_ai.vision.publisher import FrameBuilder, Scene
 
 CAPTURE = Path(__file__).resolve().parent / "data" / "grsim-divA-static-5s.log"
 CFG = load_config([Path(__file__).resolve().parents[1] / "config" / "sim.toml"])

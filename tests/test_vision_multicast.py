@@ -11,6 +11,7 @@ import pytest
 from susano_ai.clock import ManualClock, MonotonicClock
 from susano_ai.config import load_config
 from susano_ai.tracker import Tracker
+from susano_ai.vision.camera import FrameBuilder, camera_grid, demo_scene
 from susano_ai.vision.codec import VisionDecoder
 from susano_ai.vision.frames import CameraFrame, GeometryFrame
 from susano_ai.vision.multicast import (
@@ -19,7 +20,7 @@ from susano_ai.vision.multicast import (
     open_multicast_receiver,
     open_multicast_sender,
 )
-from susano_ai.vision.publisher import FrameBuilder, VisionPublisher, camera_grid, demo_scene
+from susano_ai.vision.publisher import VisionPublisher
 
 GROUP = "224.5.23.2"
 LOOPBACK = "127.0.0.1"

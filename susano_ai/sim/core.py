@@ -1,4 +1,4 @@
-"""The simulator without its I/O: physics, robot firmware, opponents, vision capture (pure-ish).
+"""The simulator without its I/O: physics, robot firmware, opponents, vision capture (pure).
 
 :class:`SimulatorCore` advances in fixed physics steps (``sim.physics_dt_ms``) on its own clock
 ``t_ns`` (0 at the start). Inputs are bytes with the time they arrive (radio payloads, simulation
@@ -20,7 +20,8 @@ from ..radio.types import RobotCommand
 from ..robot.firmware import Firmware
 from ..robot.kinematics import Kinematics
 from ..settings import TeamColor
-from ..vision.publisher import FrameBuilder, RobotPose, Scene
+from ..units import ms_to_ns, s_to_ns
+from ..vision.camera import FrameBuilder, RobotPose, Scene
 from . import protocol
 from .physics import (
     ABSENT,
@@ -70,10 +71,10 @@ class SimulatorCore:
         # wait at their start for the first command that moves an own robot.
         self.paths_t0_ns: int | None = 0 if sim.opponents_start == "start" else None
         self.protocol_ns: dict[int, int] = {}
-        self.dt_ns = max(1, round(sim.physics_dt_ms * 1e6))
-        self.control_ns = max(1, round(config.robot.control_period_ms * 1e6))
+        self.dt_ns = max(1, ms_to_ns(sim.physics_dt_ms))
+        self.control_ns = max(1, ms_to_ns(config.robot.control_period_ms))
         self.next_control_ns = 0
-        self.protocol_timeout_ns = round(sim.protocol_timeout_ms * 1e6)
+        self.protocol_timeout_ns = ms_to_ns(sim.protocol_timeout_ms)
         self.epoch_ns = epoch_ns
         self.vision = FrameBuilder(
             config.geometry,
@@ -87,7 +88,7 @@ class SimulatorCore:
         )
         self.vision_period_ns = round(1e9 / sim.camera_hz)
         self.next_capture_ns = 0
-        self.latency_ns = round(sim.latency_ms * 1e6)
+        self.latency_ns = ms_to_ns(sim.latency_ms)
         self.loss = sim.loss
         self._loss_rng = random.Random(sim.seed + 1)
         self.pending: deque[tuple[int, bytes]] = deque()
@@ -149,7 +150,7 @@ class SimulatorCore:
         return steps
 
     def run_for(self, seconds: float) -> None:
-        self.run_until(self.world.t_ns + round(seconds * 1e9))
+        self.run_until(self.world.t_ns + s_to_ns(seconds))
 
     def _control(self, t: int) -> None:
         ppr = self.config.robot.encoder_ppr

@@ -39,6 +39,7 @@ from ..field import FieldGeometry
 from ..robot.kinematics import Kinematics
 from ..robot.motor import FRICTION_SPEED, MotorParams
 from ..settings import RobotSettings, SimSettings, TeamColor
+from ..units import s_to_ns
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -237,7 +238,7 @@ class World:
         self.pos[moving] += self.vel[moving] * (1000.0 * dt_s)
         self.theta[moving] += self.omega[moving] * dt_s
         self.theta[moving] = (self.theta[moving] + math.pi) % (2.0 * math.pi) - math.pi
-        self.t_ns += round(dt_s * 1e9)
+        self.t_ns += s_to_ns(dt_s)
         self._walls(moving)
         self._collide(present)
         if self.ball_present:

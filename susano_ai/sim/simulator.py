@@ -31,6 +31,7 @@ from typing import IO, Any, cast
 from ..clock import Clock, MonotonicClock
 from ..radio.emulator import RfPayload, XBeeEmulator
 from ..settings import TeamColor
+from ..units import s_to_ns
 from ..vision.multicast import open_multicast_sender
 from .core import SimulatorCore
 
@@ -240,7 +241,7 @@ class Simulator:
     async def serve(self, duration_s: float | None = None) -> None:
         """Run the world until ``duration_s`` of simulated time has passed (None: until
         :meth:`request_stop`)."""
-        end = None if duration_s is None else self.core.t_ns + round(duration_s * 1e9)
+        end = None if duration_s is None else self.core.t_ns + s_to_ns(duration_s)
         self._anchor()
         while not self._stop.is_set():
             requested = self.core.requested_speed
