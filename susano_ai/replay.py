@@ -14,7 +14,7 @@ commanded in that match.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +23,7 @@ from .logfile import LogReader
 from .recording.reader import RecordingReader, read_config
 from .recording.records import proto_to_tick, tick_to_proto
 from .recording.writer import TickRecorder
-from .tick.core import TickCore, TickInputs, TickOutput, record_inputs
+from .tick.core import TickCore, TickInputs, TickOutput, run_tick
 from .tick.goals import ControlCommand, ControlParseError, parse_control
 from .tick.record import (
     TOPIC_CONTROL,
@@ -33,6 +33,7 @@ from .tick.record import (
     LinkStatus,
     TickRecord,
 )
+from .units import ms_to_ns
 
 LOG_VISION = 4
 LOG_REFEREE = 3
@@ -107,18 +108,29 @@ def replay_recording(
     cursor = 0
     for rec, decisions in zip(ticks, recorded_decisions, strict=True):
         inputs, cursor = _inputs_until(raw, cursor, rec.t_ns)
-        out = core.step(rec.tick, rec.t_ns, inputs, shutdown=rec.safety == "shutdown")
-        mine = out.record(rec.scheduled_ns, rec.lateness_ns, rec.link)
+        out, mine = run_tick(
+            core,
+            rec.tick,
+            rec.t_ns,
+            inputs,
+            scheduled_ns=rec.scheduled_ns,
+            lateness_ns=rec.lateness_ns,
+            send=_reports(rec.link),
+            sink=recorder,
+            shutdown=rec.safety == "shutdown",
+        )
         result.ticks += 1
         diff = _difference(rec, decisions, out, mine)
         if diff is None:
             result.identical += 1
         elif len(result.differences) < max_differences:
             result.differences.append(f"tick {rec.tick}: {diff}")
-        if recorder is not None:
-            record_inputs(recorder, inputs, rec.t_ns)
-            recorder.record_tick(mine)
     return result
+
+
+def _reports(link: LinkStatus) -> Callable[[TickOutput], LinkStatus]:
+    """A replayed tick's radio: nothing is sent, the status is the one given."""
+    return lambda _out: link
 
 
 def _inputs_until(
@@ -163,7 +175,7 @@ def replay_league_log(
 ) -> tuple[ReplayResult, int]:
     """Tick through a league log file on the configured period; returns (result, packets)."""
     reader = LogReader(path)
-    period = round(cfg.tick.period_ms * 1e6)
+    period = ms_to_ns(cfg.tick.period_ms)
     core = TickCore(cfg)
     result = ReplayResult(compared=False)
     packets = 0
@@ -176,10 +188,16 @@ def replay_league_log(
             next_tick = t_ns + period
         while t_ns > next_tick:
             inputs = TickInputs(vision=pending_v, referee=pending_r)
-            out = core.step(index, next_tick, inputs)
-            if recorder is not None:
-                record_inputs(recorder, inputs, next_tick)
-                recorder.record_tick(out.record(next_tick, 0, REPLAY_LINK))
+            run_tick(
+                core,
+                index,
+                next_tick,
+                inputs,
+                scheduled_ns=next_tick,
+                lateness_ns=0,
+                send=_reports(REPLAY_LINK),
+                sink=recorder,
+            )
             pending_v, pending_r = [], []
             result.ticks += 1
             index += 1

@@ -27,6 +27,7 @@ from dataclasses import replace
 
 from .field import FieldGeometry
 from .settings import Side, TeamColor, TeamSettings, TrackerSettings
+from .units import s_to_ns
 from .vision.frames import CameraFrame, DetectedBall, GeometryFrame
 from .world import BallState, RobotState, WorldState
 
@@ -120,7 +121,7 @@ class Tracker:
         self._q = (tracker.robot_accel_noise * 1000.0) ** 2
         self._qa = tracker.robot_angular_accel_noise**2
         self._qb = (tracker.ball_accel_noise * 1000.0) ** 2
-        self._forget_ns = round(tracker.forget_s * 1e9)
+        self._forget_ns = s_to_ns(tracker.forget_s)
 
     # -- inputs ----------------------------------------------------------------------------
 

@@ -3,8 +3,14 @@ integer nanoseconds. Every conversion goes through here, so each rounds the same
 
 from __future__ import annotations
 
+NS_PER_US = 1_000
 NS_PER_MS = 1_000_000
 NS_PER_S = 1_000_000_000
+
+
+def us_to_ns(us: float) -> int:
+    """Microseconds to integer nanoseconds, rounded to the nearest."""
+    return round(us * NS_PER_US)
 
 
 def ms_to_ns(ms: float) -> int:

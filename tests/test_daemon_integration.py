@@ -25,8 +25,9 @@ from susano_ai.radio.payload import decode_frame
 from susano_ai.recording.reader import iter_ticks, scan
 from susano_ai.replay import recorded_config, replay_recording
 from susano_ai.stats import median
+from susano_ai.vision.camera import FrameBuilder, Scene
 from susano_ai.vision.multicast import free_udp_port
-from susano_ai.vision.publisher import FrameBuilder, Scene, VisionPublisher
+from susano_ai.vision.publisher import VisionPublisher
 
 SIM = CONFIG_DIR / "sim.toml"
 BLUE = ((0, -4000.0, 0.0, 0.0), (1, -2000.0, -2500.0, 0.5), (2, -1000.0, 2500.0, -1.0))

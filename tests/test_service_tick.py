@@ -13,7 +13,7 @@ from susano_ai.referee import encode_referee
 from susano_ai.settings import PlannerSettings
 from susano_ai.tick.core import TickCore, TickInputs, TickOutput
 from susano_ai.tick.goals import ControlCommand
-from susano_ai.vision.publisher import FrameBuilder, Scene
+from susano_ai.vision.camera import FrameBuilder, Scene
 from susano_ai.world import RobotState, WorldState
 
 PERIOD = 16_000_000

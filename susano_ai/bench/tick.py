@@ -36,10 +36,11 @@ from ..service.app import SWITCH_INTERVAL_S
 from ..service.gcpace import GcPacer
 from ..service.scheduler import SpinWaiter, TickScheduler, TickTiming
 from ..stats import median, percentile
-from ..tick.core import TickCore, TickInputs, record_inputs
+from ..tick.core import TickCore, TickInputs, run_tick
 from ..tick.goals import ControlCommand
 from ..tick.record import LinkStatus
-from ..vision.publisher import FrameBuilder, Scene
+from ..units import ms_to_ns, s_to_ns, us_to_ns
+from ..vision.camera import FrameBuilder, Scene
 
 NO_LINK = LinkStatus("none", "disabled", {})
 
@@ -97,7 +98,7 @@ def _machine_gaps(seconds: float) -> dict[str, float]:
     gaps: list[int] = []
     now = time.monotonic_ns
     prev = now()
-    end = prev + round(seconds * 1e9)
+    end = prev + s_to_ns(seconds)
     while prev < end:
         t = now()
         if t - prev > STALL_NS // 2:
@@ -144,11 +145,9 @@ async def _one_run(
     sys.setswitchinterval(SWITCH_INTERVAL_S)  # as the daemon does (service/app.py)
     core = TickCore(cfg, perf_ns=time.perf_counter_ns)
     clock = MonotonicClock()
-    waiter = SpinWaiter(round(spin_us * 1e3))
+    waiter = SpinWaiter(us_to_ns(spin_us))
     pacer = GcPacer(cfg.tick.gc_between_ticks)
-    sched = TickScheduler(
-        round(cfg.tick.period_ms * 1e6), clock, waiter, between_ticks=pacer.collect
-    )
+    sched = TickScheduler(ms_to_ns(cfg.tick.period_ms), clock, waiter, between_ticks=pacer.collect)
     packets = _packets(seconds, cfg.geometry)
     recorder: TickRecorder = (
         Recorder(tmp / f"bench-{time.monotonic_ns()}.mcap", cfg.recording, config=cfg.to_dict())
@@ -160,7 +159,7 @@ async def _one_run(
     planned_counts: list[tuple[int, ...]] = []
     t_start = clock.now_ns() + 20_000_000
     warm_ns = t_start + 1_000_000_000  # the first second warms caches up and is not counted
-    end = warm_ns + round(seconds * 1e9)
+    end = warm_ns + s_to_ns(seconds)
     lat: list[int] = []
     mark = [0.0, 0.0, 0.0]  # process time, wall time and spin total when counting starts
     probe = _OsWaits()
@@ -190,9 +189,16 @@ async def _one_run(
             cursor += 1
         inputs = TickInputs(vision=due, control=goals)
         goals = []
-        out = core.step(timing.index, now, inputs)
-        record_inputs(recorder, inputs, now)
-        recorder.record_tick(out.record(timing.deadline_ns, timing.lateness_ns, NO_LINK))
+        out, _ = run_tick(
+            core,
+            timing.index,
+            now,
+            inputs,
+            scheduled_ns=timing.deadline_ns,
+            lateness_ns=timing.lateness_ns,
+            send=lambda _out: NO_LINK,
+            sink=recorder,
+        )
         planned_counts.append(tuple(d.robot_id for d in out.decisions))
         if now >= warm_ns:
             if not lat:
@@ -252,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds <= 0 or args.runs < 1:
         print("susano-ai bench tick: --seconds must be positive and --runs at least 1")
         return 2
-    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
+    cfg = config_from_args(args, default_profiles=("sim",))
     waiters = [cfg.tick.spin_us] + ([0.0] if args.compare else [])
     load = None
     if args.load:

@@ -43,14 +43,14 @@ def register(sub: Any) -> None:
         "examples:\n"
         "  susano-ai sim\n"
         "  susano-ai sim --scenario paper-fig13 --duration 10\n"
-        "  susano-ai sim --scenario config/scenarios/dense-wall-of-five.toml\n"
-        "  susano-ai sim --config config/sim.toml --config config/sim-slippery.toml",
+        "  susano-ai sim --scenario path/to/mine.toml\n"
+        "  susano-ai sim --config sim --config sim-slippery",
     )
     p.add_argument(
         "--scenario",
         default=DEFAULT_SCENARIO,
         metavar="NAME|PATH",
-        help=f"a scenario from config/scenarios/ or a file (default {DEFAULT_SCENARIO})",
+        help=f"a shipped scenario by name or a .toml file (default {DEFAULT_SCENARIO})",
     )
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument(
@@ -66,7 +66,7 @@ def _sim(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         print("susano-ai sim: --duration must be a positive number of seconds", file=sys.stderr)
         return 2
-    cfg = config_from_args(args, default_profiles=("config/sim.toml",))
+    cfg = config_from_args(args, default_profiles=("sim",))
     try:
         scenario = find_scenario(args.scenario)
         cfg = with_overrides(

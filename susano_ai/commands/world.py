@@ -8,18 +8,17 @@ import json
 import math
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, TextIO
 
 from ..clock import Clock, MonotonicClock
-from ..config import CONFIG_DIR, Config
-from ..referee import RefereeDecoder
+from ..config import Config
 from ..signals import stop_on_signals
-from ..tracker import Tracker, side_from_referee
-from ..vision.codec import DecoderLimits, VisionDecoder
-from ..vision.frames import CameraFrame
+from ..tick.ingest import Ingest
+from ..tracker import Tracker
+from ..vision.camera import FrameBuilder, demo_scene
 from ..vision.multicast import DatagramReceiver
-from ..vision.publisher import FrameBuilder, VisionPublisher, demo_scene
+from ..vision.publisher import VisionPublisher
 from ..world import BallState, RobotState, WorldState
 from . import config_from_args, subparser
 
@@ -35,7 +34,7 @@ own team = team.color): x, y in mm, theta in rad, vx, vy in m/s.
 
 --demo starts the embedded vision source inside this process: 4 cameras at 60 Hz on loopback
 (vision.group:vision.port on 127.0.0.1) showing scripted robots moving, so the command shows
-something with nothing else running. Without --config the profile is config/sim.toml.
+something with nothing else running. Without --config the profile is sim (shipped).
 Rejected packets and robots are counted by reason and printed on stderr on exit.
 Ctrl-C (or SIGTERM) ends it cleanly with exit code 0.
 """
@@ -70,14 +69,13 @@ def register(sub: Any) -> None:
 
 @dataclass
 class _Stats:
-    decoder: VisionDecoder
-    referee: RefereeDecoder = field(default_factory=RefereeDecoder)
+    ingest: Ingest
     received: int = 0
     dropped: int = 0
     referee_received: int = 0
 
     def summary(self) -> str:
-        d = self.decoder
+        d = self.ingest.decoder
         accepted = ", ".join(f"{k} {v}" for k, v in sorted(d.accepted.items())) or "nothing"
         rejected = ", ".join(f"{k} {v}" for k, v in sorted(d.rejections.items())) or "none"
         text = (
@@ -85,15 +83,16 @@ class _Stats:
             f"accepted: {accepted}; rejected: {rejected}"
         )
         if self.referee_received:
-            ref = ", ".join(f"{k} {v}" for k, v in sorted(self.referee.rejections.items()))
+            ref = ", ".join(
+                f"{k} {v}" for k, v in sorted(self.ingest.referee_decoder.rejections.items())
+            )
             text += f"\nreferee: {self.referee_received} packets; rejected: {ref or 'none'}"
         return text
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = config_from_args(args, default_profiles=(str(CONFIG_DIR / "sim.toml"),))
-    limits = DecoderLimits(cfg.vision.outside_margin_mm, cfg.vision.time_reset_frames)
-    stats = _Stats(VisionDecoder(cfg.geometry, limits))
+    cfg = config_from_args(args, default_profiles=("sim",))
+    stats = _Stats(Ingest(cfg))
     code = 0
     try:
         code = asyncio.run(_main(args, cfg, stats, sys.stdout))
@@ -116,7 +115,7 @@ async def _watch(
     args: argparse.Namespace, cfg: Config, stats: _Stats, out: TextIO, stop: asyncio.Event
 ) -> int:
     clock = MonotonicClock()
-    tracker = Tracker(cfg.team, cfg.tracker, cfg.geometry)
+    ingest = stats.ingest
     vision = cfg.vision
     interface = "127.0.0.1" if args.demo else vision.interface
     receiver = await DatagramReceiver.open(
@@ -124,9 +123,9 @@ async def _watch(
     )
     tasks: list[asyncio.Task[None]] = []
     try:
-        tasks.append(asyncio.create_task(_ingest(receiver, stats, tracker, cfg)))
+        tasks.append(asyncio.create_task(_vision(receiver, stats)))
         if cfg.referee.enabled and not args.demo:
-            tasks.append(asyncio.create_task(_referee(cfg, clock, stats, tracker)))
+            tasks.append(asyncio.create_task(_referee(cfg, clock, stats)))
         if args.demo:
             builder = FrameBuilder(
                 cfg.geometry,
@@ -148,7 +147,7 @@ async def _watch(
             )
             tasks.append(asyncio.create_task(publisher.run()))
         show = _json_writer(out) if args.json else _table_writer(out, cfg)
-        tasks.append(asyncio.create_task(_output(clock, tracker, args.rate, show)))
+        tasks.append(asyncio.create_task(_output(clock, ingest.tracker, args.rate, show)))
         waiter = asyncio.create_task(stop.wait())
         done, _ = await asyncio.wait(
             [waiter, *tasks], timeout=args.duration, return_when="FIRST_COMPLETED"
@@ -169,22 +168,15 @@ async def _watch(
         receiver.close()
 
 
-async def _ingest(receiver: DatagramReceiver, stats: _Stats, tracker: Tracker, cfg: Config) -> None:
-    decoder = stats.decoder
-    pin = cfg.field.pin
+async def _vision(receiver: DatagramReceiver, stats: _Stats) -> None:
     while True:
         t_recv, data = await receiver.get()
-        for frame in decoder.decode(data, t_recv):
-            if isinstance(frame, CameraFrame):
-                tracker.update(frame)
-            elif not pin:
-                tracker.update_geometry(frame)
+        stats.ingest.feed_vision(t_recv, data)
         stats.received = receiver.received
 
 
-async def _referee(cfg: Config, clock: Clock, stats: _Stats, tracker: Tracker) -> None:
+async def _referee(cfg: Config, clock: Clock, stats: _Stats) -> None:
     ref = cfg.referee
-    stats.referee = RefereeDecoder(ref.time_reset_packets)
     try:
         receiver = await DatagramReceiver.open(ref.group, ref.port, ref.interface, clock, 64)
     except OSError as exc:
@@ -194,15 +186,7 @@ async def _referee(cfg: Config, clock: Clock, stats: _Stats, tracker: Tracker) -
         while True:
             t_recv, data = await receiver.get()
             stats.referee_received += 1
-            state = stats.referee.decode(data, t_recv)
-            if (
-                state is not None
-                and cfg.team.side_from_referee
-                and state.blue_team_on_positive_half is not None
-            ):
-                tracker.set_side(
-                    side_from_referee(cfg.team.color, state.blue_team_on_positive_half)
-                )
+            stats.ingest.feed_referee(t_recv, data)
     finally:
         receiver.close()
 

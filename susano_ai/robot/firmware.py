@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from ..radio.payload import PayloadError, decode_frame
 from ..radio.types import RobotCommand
 from ..settings import RobotSettings
+from ..units import ms_to_ns
 from .compensation import compensate
 from .kinematics import Kinematics, Wheels
 from .motor import MotorParams, WheelController
@@ -57,7 +58,7 @@ class Firmware:
         self.kinematics = kinematics or Kinematics.from_settings(robot)
         self.params = MotorParams.from_settings(robot)
         self.wheels = [WheelController(self.params) for _ in range(4)]
-        self.watchdog_ns = int(watchdog_ms * 1e6)
+        self.watchdog_ns = ms_to_ns(watchdog_ms)
         self.period_s = robot.control_period_ms / 1000.0
         self.command: RobotCommand | None = None
         self.command_ns: int | None = None

@@ -1,4 +1,5 @@
-"""Building and running the daemon from a configuration (used by ``run`` and ``sim``)."""
+"""The composition root: every edge built from the configuration, as plain code, injected into
+the daemon, and the daemon run (used by ``run`` and ``sim``)."""
 
 from __future__ import annotations
 
@@ -12,12 +13,15 @@ import structlog
 from ..clock import MonotonicClock
 from ..config import Config, ConfigError
 from ..logs import configure_logging
-from ..radio.link import make_link
+from ..radio.backends import make_link
 from ..recording.writer import open_recorder
 from ..scenario import find_scenario
 from ..tick.record import TickRecord
 from ..tick.script import ScenarioScript
+from ..units import us_to_ns
+from .control import default_socket_path
 from .daemon import Daemon
+from .edges import Edges, multicast_source
 from .scheduler import SpinWaiter
 
 log = structlog.get_logger("app")
@@ -25,6 +29,28 @@ log = structlog.get_logger("app")
 # The recorder's writer thread shares the GIL with the event loop. Python hands the GIL over
 # every 5 ms by default, long enough to make a tick late; 0.5 ms keeps the loop's wait short.
 SWITCH_INTERVAL_S = 0.0005
+REFEREE_QUEUE = 64  # the game controller sends tens of packets a second; a tick drains them all
+
+
+def build_edges(cfg: Config, label: str = "") -> Edges:
+    """Every edge the daemon needs, from the configuration: the monotonic clock, the spinning
+    waiter, the radio link ``radio.backend`` names, the recorder, the vision and referee
+    multicast sources and the control socket's path. Nothing is opened yet."""
+    clock = MonotonicClock()
+    v, r = cfg.vision, cfg.referee
+    return Edges(
+        clock=clock,
+        waiter=SpinWaiter(us_to_ns(cfg.tick.spin_us)),
+        link=make_link(cfg.radio, cfg.team.color),
+        recorder=open_recorder(cfg.recording, cfg.to_dict(), label=label, clock=clock),
+        vision=multicast_source("vision", v.group, v.port, v.interface, clock, v.queue_size),
+        referee=(
+            multicast_source("referee", r.group, r.port, r.interface, clock, REFEREE_QUEUE)
+            if r.enabled
+            else None
+        ),
+        control_path=default_socket_path(cfg.control.socket) if cfg.control.enabled else None,
+    )
 
 
 async def serve(
@@ -42,21 +68,11 @@ async def serve(
     if cfg.goals.source == "scenario" and not name:
         raise ConfigError("goals.source is 'scenario' but goals.scenario names no scenario")
     script = ScenarioScript(find_scenario(name)) if name else None
-    clock = MonotonicClock()
-    link = make_link(cfg.radio, cfg.team.color)
-    recorder = open_recorder(cfg.recording, cfg.to_dict(), label=label, clock=clock)
-    recorder.start()
-    where = str(getattr(recorder, "path", "")) or "(recording disabled)"
+    edges = build_edges(cfg, label)
+    edges.recorder.start()
+    where = str(getattr(edges.recorder, "path", "")) or "(recording disabled)"
     log.info("recording", path=where)
-    daemon = Daemon(
-        cfg,
-        clock,
-        SpinWaiter(round(cfg.tick.spin_us * 1e3)),
-        link,
-        recorder,
-        script=script,
-        on_tick=on_tick,
-    )
+    daemon = Daemon(cfg, edges, script=script, on_tick=on_tick)
     if started is not None:
         started(daemon, where)
     loop = asyncio.get_running_loop()

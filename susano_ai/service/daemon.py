@@ -1,9 +1,12 @@
-"""The composition root: the match daemon wired from the configuration, as plain code.
+"""The match daemon: the tick loop between injected edges.
 
-Everything runs in one ``asyncio.TaskGroup``: the vision and referee receivers, the radio link, the
-control socket and the tick loop. Each edge is supervised: when it fails it is restarted after a
-delay, its state shows in every tick record, and the tick keeps running. The tick itself
-(``TickCore``) is pure; this module only moves bytes and timestamps between it and the edges.
+The edges (vision and referee sources, the radio link, the recorder, the clock and the waiter)
+come in as :class:`~susano_ai.service.edges.Edges`, built by the composition root
+(:func:`susano_ai.service.app.build_edges`) or by a test. Everything runs in one
+``asyncio.TaskGroup``: the sources, the radio link, the control socket and the tick loop. Each
+edge is supervised: when it fails it is restarted after a delay, its state, error and restart
+count show in every tick record, and the tick keeps running. The tick itself (``TickCore``) is
+pure; this module only moves bytes and timestamps between it and the edges.
 """
 
 from __future__ import annotations
@@ -12,25 +15,22 @@ import asyncio
 import time
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import structlog
 
-from ..clock import Clock
 from ..config import Config
-from ..radio.link import RadioLink
-from ..recording.writer import TickRecorder
 from ..signals import stop_on_signals
 from ..stats import percentile
-from ..tick.core import TickCore, TickInputs, record_inputs
+from ..tick.core import TickCore, TickInputs, TickOutput, run_tick
 from ..tick.goals import ControlCommand
-from ..tick.record import TickRecord
+from ..tick.record import LinkStatus, TickRecord
 from ..tick.script import ScenarioScript
-from ..vision.multicast import DatagramReceiver
-from .control import ControlServer, default_socket_path
+from ..units import ms_to_ns
+from .control import ControlServer
+from .edges import DatagramSource, Edges, SourceOpener
 from .gcpace import GcPacer
-from .scheduler import TickScheduler, TickTiming, Waiter
+from .scheduler import TickScheduler, TickTiming
 
 log = structlog.get_logger("daemon")
 
@@ -57,37 +57,28 @@ class Daemon:
     def __init__(
         self,
         cfg: Config,
-        clock: Clock,
-        waiter: Waiter,
-        link: RadioLink,
-        recorder: TickRecorder,
+        edges: Edges,
         *,
         script: ScenarioScript | None = None,
-        control_path: Path | None = None,
-        restart_delay_s: float = 0.5,
         on_tick: Callable[[TickRecord], None] | None = None,
     ) -> None:
         self.cfg = cfg
-        self._clock = clock
-        self._link = link
-        self._recorder = recorder
-        self._restart_delay = restart_delay_s
+        self.edges = edges
+        self._link = edges.link
+        self._recorder = edges.recorder
         self._on_tick_hook = on_tick
         self.core = TickCore(cfg, perf_ns=time.perf_counter_ns)
-        period_ns = round(cfg.tick.period_ms * 1e6)
         self.gc = GcPacer(cfg.tick.gc_between_ticks)
-        self.scheduler = TickScheduler(period_ns, clock, waiter, between_ticks=self.gc.collect)
-        self._vision: DatagramReceiver | None = None
-        self._referee: DatagramReceiver | None = None
+        self.scheduler = TickScheduler(
+            ms_to_ns(cfg.tick.period_ms), edges.clock, edges.waiter, between_ticks=self.gc.collect
+        )
+        self._sources: dict[str, DatagramSource | None] = {"vision": None, "referee": None}
         # A scenario's targets enter as goto commands (the first at the first tick, the rest as
         # the script advances), so they are recorded on the control channel and a replay
         # applies them exactly as the run did.
         self._script = script
         self._control: list[ControlCommand] = script.start() if script is not None else []
         self._t_first_ns: int | None = None
-        self._control_path = control_path or (
-            default_socket_path(cfg.control.socket) if cfg.control.enabled else None
-        )
         self._stop = asyncio.Event()
         self._stopping_ticks = 0
         self._last_status_ns = 0
@@ -108,10 +99,10 @@ class Daemon:
         with stop_on_signals(self.request_stop):
             try:
                 control = None
-                if self._control_path is not None:
-                    control = ControlServer(self._control_path, self.submit, self.status)
+                if self.edges.control_path is not None:
+                    control = ControlServer(self.edges.control_path, self.submit, self.status)
                     await control.start()
-                    log.info("control socket", path=str(self._control_path))
+                    log.info("control socket", path=str(self.edges.control_path))
                 try:
                     await self._run_edges_and_ticks()
                 finally:
@@ -131,9 +122,12 @@ class Daemon:
 
     async def _run_edges_and_ticks(self) -> None:
         async with asyncio.TaskGroup() as tg:
-            edges = [tg.create_task(self._supervise("vision", self._vision_edge))]
-            if self.cfg.referee.enabled:
-                edges.append(tg.create_task(self._supervise("referee", self._referee_edge)))
+            openers = {"vision": self.edges.vision, "referee": self.edges.referee}
+            edges = [
+                tg.create_task(self._supervise(name, self._source_edge(name, opener)))
+                for name, opener in openers.items()
+                if opener is not None
+            ]
             edges.append(tg.create_task(self._supervise("radio", self._link.run)))
             try:
                 with self.gc:
@@ -161,44 +155,28 @@ class Daemon:
     async def _tick(self, timing: TickTiming) -> bool:
         now = timing.start_ns
         stopping = self._stop.is_set()
-        vision = self._vision.drain() if self._vision is not None else []
-        referee = self._referee.drain() if self._referee is not None else []
+        vision, referee = (self._drain(name) for name in ("vision", "referee"))
         control, self._control = self._control, []
         inputs = TickInputs(vision=vision, referee=referee, control=control)
-        try:
-            out = self.core.step(timing.index, now, inputs, shutdown=stopping)
-        except Exception as exc:  # a bug, not bad input (that is rejected and counted)
-            error = f"tick: {type(exc).__name__}: {exc}"
-            out = self.core.failed_step(timing.index, now, error)
-        if self._script is not None:
-            self._t_first_ns = now if self._t_first_ns is None else self._t_first_ns
-            elapsed_s = (now - self._t_first_ns) / 1e9
-            self._control.extend(self._script.step(elapsed_s, out.decisions))
-        p0 = time.perf_counter_ns()
-        self._link.send(out.commands, out.frames, now)
-        p1 = time.perf_counter_ns()
-        rec = self._recorder
-        record_inputs(rec, inputs, now)
-        sched = self.scheduler.stats
-        record = out.record(
-            timing.deadline_ns,
-            timing.lateness_ns,
-            self._link.status(),
-            stage_ns={"send": p1 - p0},
-            counts={
-                **{f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()},
-                "late_ticks": sched.late,
-                "missed_ticks": sched.missed,
-                "overruns": sched.overruns,
-                "vision_queue_dropped": self._vision.dropped if self._vision else 0,
-                "gc_collections": sum(self.gc.stats.collections),
-                "gc_pause_max_us": self.gc.stats.pause_ns_max // 1000,
-            },
+        out, record = run_tick(
+            self.core,
+            timing.index,
+            now,
+            inputs,
+            scheduled_ns=timing.deadline_ns,
+            lateness_ns=timing.lateness_ns,
+            send=self._send,
+            sink=self._recorder,
+            shutdown=stopping,
+            counts=self._counts(),
             errors=[
                 f"{k}: {v.last_error}" for k, v in self.stats.edges.items() if v.state == "failed"
             ],
         )
-        rec.record_tick(record)
+        if self._script is not None:
+            self._t_first_ns = now if self._t_first_ns is None else self._t_first_ns
+            elapsed_s = (now - self._t_first_ns) / 1e9
+            self._control.extend(self._script.step(elapsed_s, out.decisions))
         self.last_record = record
         if self._on_tick_hook is not None:
             self._on_tick_hook(record)
@@ -213,6 +191,27 @@ class Daemon:
             self._stopping_ticks += 1
             return self._stopping_ticks < self.cfg.safety.stop_ticks_on_exit
         return True
+
+    def _drain(self, name: str) -> list[tuple[int, bytes]]:
+        source = self._sources[name]
+        return source.drain() if source is not None else []
+
+    def _send(self, out: TickOutput) -> LinkStatus:
+        self._link.send(out.commands, out.frames, out.t_ns)
+        return self._link.status()
+
+    def _counts(self) -> dict[str, int]:
+        sched = self.scheduler.stats
+        vision = self._sources["vision"]
+        return {
+            **{f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()},
+            "late_ticks": sched.late,
+            "missed_ticks": sched.missed,
+            "overruns": sched.overruns,
+            "vision_queue_dropped": vision.dropped if vision is not None else 0,
+            "gc_collections": sum(self.gc.stats.collections),
+            "gc_pause_max_us": self.gc.stats.pause_ns_max // 1000,
+        }
 
     def _log_status(self, rec: TickRecord) -> None:
         s = self.scheduler.stats
@@ -265,30 +264,20 @@ class Daemon:
                     edge=name,
                     error=state.last_error,
                     restarts=state.restarts,
-                    delay_s=self._restart_delay,
+                    delay_s=self.edges.restart_delay_s,
                 )
-                await asyncio.sleep(self._restart_delay)
+                await asyncio.sleep(self.edges.restart_delay_s)
 
-    async def _vision_edge(self) -> None:
-        v = self.cfg.vision
-        receiver = await DatagramReceiver.open(
-            v.group, v.port, v.interface, self._clock, v.queue_size
-        )
-        self._vision = receiver
-        try:
-            log.info("vision joined", group=v.group, port=v.port, interface=v.interface)
-            await asyncio.Event().wait()  # the receiver works from the loop's callbacks
-        finally:
-            receiver.close()
-            self._vision = None
+    def _source_edge(self, name: str, opener: SourceOpener) -> Callable[[], Awaitable[None]]:
+        """The supervised body of one datagram source: open it, serve until it ends or fails."""
 
-    async def _referee_edge(self) -> None:
-        r = self.cfg.referee
-        receiver = await DatagramReceiver.open(r.group, r.port, r.interface, self._clock, 64)
-        self._referee = receiver
-        try:
-            log.info("referee joined", group=r.group, port=r.port, interface=r.interface)
-            await asyncio.Event().wait()
-        finally:
-            receiver.close()
-            self._referee = None
+        async def body() -> None:
+            source = await opener()
+            self._sources[name] = source
+            try:
+                await source.run()
+            finally:
+                self._sources[name] = None
+                source.close()
+
+        return body

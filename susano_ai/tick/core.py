@@ -24,13 +24,13 @@ from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
 from ..radio.payload import encode_frames
 from ..radio.types import RobotCommand
-from ..referee import RefereeDecoder, RefereeState
+from ..referee import RefereeState
 from ..settings import PlannerSettings
-from ..tracker import Tracker, side_from_referee
-from ..vision.codec import DecoderLimits, VisionDecoder
-from ..vision.frames import CameraFrame, GeometryFrame
+from ..tracker import Tracker
+from ..units import ms_to_ns
 from ..world import RobotState, WorldState
 from .goals import ControlCommand, GoalBook, clamp_to_field
+from .ingest import Ingest
 from .record import (
     SAFETY_HALT,
     SAFETY_OK,
@@ -115,6 +115,12 @@ class DatagramSink(Protocol):
     ) -> bool: ...
 
 
+class TickSink(DatagramSink, Protocol):
+    """Where tick records go: the recorder (:class:`susano_ai.recording.writer.TickRecorder`)."""
+
+    def record_tick(self, rec: TickRecord) -> bool: ...
+
+
 def record_inputs(sink: DatagramSink, inputs: TickInputs, t_ns: int) -> None:
     """Hand a tick's raw inputs to the recorder: datagrams with their receive times, control
     commands (as the JSON the control socket speaks) with the time of the tick that applied them."""
@@ -124,6 +130,40 @@ def record_inputs(sink: DatagramSink, inputs: TickInputs, t_ns: int) -> None:
         sink.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
     for command in inputs.control:
         sink.record_datagram(TOPIC_CONTROL, t_ns, json.dumps(command.to_json()).encode(), "control")
+
+
+def run_tick(
+    core: TickCore,
+    tick: int,
+    t_ns: int,
+    inputs: TickInputs,
+    *,
+    scheduled_ns: int,
+    lateness_ns: int,
+    send: Callable[[TickOutput], LinkStatus],
+    sink: TickSink | None,
+    shutdown: bool = False,
+    counts: Mapping[str, int] | None = None,
+    errors: Sequence[str] = (),
+) -> tuple[TickOutput, TickRecord]:
+    """One whole tick as the daemon, replay and the tick bench run it: step (a step that raises
+    becomes :meth:`TickCore.failed_step`), hand the output to the link (``send`` returns the
+    link's status), then record the raw inputs and the tick record (``sink`` None: no
+    recording). ``counts`` and ``errors`` are what the caller adds to the record."""
+    try:
+        out = core.step(tick, t_ns, inputs, shutdown=shutdown)
+    except Exception as exc:  # a bug, not bad input (that is rejected and counted)
+        out = core.failed_step(tick, t_ns, f"tick: {type(exc).__name__}: {exc}")
+    p0 = core.perf_ns()
+    link = send(out)
+    p1 = core.perf_ns()
+    record = out.record(
+        scheduled_ns, lateness_ns, link, stage_ns={"send": p1 - p0}, counts=counts, errors=errors
+    )
+    if sink is not None:
+        record_inputs(sink, inputs, t_ns)
+        sink.record_tick(record)
+    return out, record
 
 
 class TickCore:
@@ -137,97 +177,61 @@ class TickCore:
         planner: PlanFn = plan,
     ) -> None:
         self._cfg = cfg
-        self._perf = perf_ns
+        self.perf_ns = perf_ns
         self._plan = planner
-        limits = DecoderLimits(
-            outside_margin_mm=cfg.vision.outside_margin_mm,
-            time_reset_frames=cfg.vision.time_reset_frames,
-        )
-        self.decoder = VisionDecoder(cfg.geometry, limits)
-        self.referee_decoder = RefereeDecoder(cfg.referee.time_reset_packets)
-        self.tracker = Tracker(cfg.team, cfg.tracker, cfg.geometry)
+        self.ingest = Ingest(cfg)
         formations = cfg.goals.formations if cfg.goals.source == "formation" else {}
         self.goals = GoalBook(formations, keeper_id=cfg.team.keeper_id)
-        self.referee: RefereeState | None = None
         self._states: dict[int, PlannerState] = {}
-        self._last_vision_ns: int | None = None
         self._known_ids: set[int] = set(cfg.team.robot_ids)
         self._reported: set[str] = set()
         self._seq = 0
-        self._latency_ns = round(cfg.tick.command_latency_ms * 1e6)
-        self._stale_ns = round(cfg.safety.vision_stale_ms * 1e6)
+        self._latency_ns = ms_to_ns(cfg.tick.command_latency_ms)
+        self._stale_ns = ms_to_ns(cfg.safety.vision_stale_ms)
         self.counts: Counter[str] = Counter()
+
+    @property
+    def tracker(self) -> Tracker:
+        return self.ingest.tracker
+
+    @property
+    def referee(self) -> RefereeState | None:
+        return self.ingest.referee
 
     # -----------------------------------------------------------------------------------------
 
     def step(
         self, tick: int, t_ns: int, inputs: TickInputs, *, shutdown: bool = False
     ) -> TickOutput:
-        perf = self._perf
+        """Ingest, predict, judge safety, plan every robot, encode: one tick."""
+        perf = self.perf_ns
         stage: dict[str, int] = {}
         errors: list[str] = []
         p0 = perf()
         for command in inputs.control:
             self.goals.apply(command)
-        self._ingest(inputs)
+        self.ingest.feed(inputs.vision, inputs.referee)
         p1 = perf()
         stage["ingest"] = p1 - p0
 
         predict_ns = t_ns + self._latency_ns
-        world = self.tracker.predict(predict_ns) if self._last_vision_ns is not None else None
+        last_vision = self.ingest.last_vision_ns
+        world = self.tracker.predict(predict_ns) if last_vision is not None else None
         p2 = perf()
         stage["predict"] = p2 - p1
 
-        vision_age = -1 if self._last_vision_ns is None else t_ns - self._last_vision_ns
+        vision_age = -1 if last_vision is None else t_ns - last_vision
         referee_command = self.referee.command if self.referee is not None else ""
         rules = rule_state(
             referee_command or None, self._cfg.planner.sp_max, self._cfg.safety.stop_speed
         )
-        if shutdown:
-            safety = SAFETY_SHUTDOWN
-        elif self._last_vision_ns is None or vision_age > self._stale_ns:
-            safety = SAFETY_VISION_STALE
-        elif rules.halt or self.goals.halted:
-            safety = SAFETY_HALT
-        else:
-            safety = SAFETY_OK
-
-        decisions: list[Decision] = []
-        commands: dict[int, RobotCommand] = {}
+        safety = self._safety(shutdown, vision_age, rules.halt)
         if world is not None:
-            for robot in world.own:
-                self._known_ids.add(robot.id)
-        wanted = self._controlled_ids(world)
+            self._known_ids.update(r.id for r in world.own)
         if safety == SAFETY_OK and world is not None:
-            goals = self.goals.goals(sorted(wanted), referee_command or None)
-            for robot in world.own:
-                if robot.id not in wanted:
-                    continue
-                goal = goals.get(robot.id)
-                if goal is None:
-                    self._states.pop(robot.id, None)
-                    commands[robot.id] = RobotCommand.halt(robot.id)
-                    continue
-                f = world.field
-                goal = clamp_to_field(goal, f.half_length, f.half_width, f.robot_radius)
-                state = self._states.get(robot.id, PlannerState())
-                try:
-                    new_state, decision = self._plan(
-                        state, robot, goal, world, world.field, rules.limits, self._cfg.planner
-                    )
-                except Exception as exc:  # one robot's failure must not stop the others
-                    errors.append(f"planner robot {robot.id}: {type(exc).__name__}: {exc}")
-                    self._states.pop(robot.id, None)
-                    commands[robot.id] = RobotCommand.halt(robot.id)
-                    self.counts["planner_errors"] += 1
-                    continue
-                self._states[robot.id] = new_state
-                decisions.append(decision)
-                c = decision.command
-                commands[robot.id] = RobotCommand(
-                    robot.id, c.forward, c.left, c.angular, stop=decision.settled
-                )
+            decisions, commands = self._plan_robots(world, referee_command, rules.limits, errors)
         else:
+            decisions, commands = [], {}
             self._states.clear()  # a fresh start (SP0 ramp) once moving is allowed again
         for rid in sorted(self._known_ids):
             if rid not in commands:
@@ -236,17 +240,9 @@ class TickCore:
         stage["plan"] = p3 - p2
 
         ordered = tuple(commands[rid] for rid in sorted(commands)[:MAX_ROBOTS_PER_FRAME])
-        frames = encode_frames(self._seq, ordered)
-        self._seq = (self._seq + 1) & 0xFFFF
+        frames = self._encode(ordered)
         stage["encode"] = perf() - p3
 
-        counts = dict(self.counts)
-        for reason, n in self.decoder.rejections.items():
-            counts[f"vision_rejected.{reason}"] = n
-        for reason, n in self.referee_decoder.rejections.items():
-            counts[f"referee_rejected.{reason}"] = n
-        new_errors = tuple(e for e in errors if e not in self._reported)
-        self._reported.update(new_errors)
         return TickOutput(
             tick=tick,
             t_ns=t_ns,
@@ -259,10 +255,67 @@ class TickCore:
             frames=frames,
             vision_age_ns=vision_age,
             stage_ns=stage,
-            counts=counts,
+            counts={**self.counts, **self.ingest.rejections()},
             errors=tuple(errors),
-            new_errors=new_errors,
+            new_errors=self._not_reported(errors),
         )
+
+    def _safety(self, shutdown: bool, vision_age_ns: int, rule_halt: bool) -> str:
+        if shutdown:
+            return SAFETY_SHUTDOWN
+        if vision_age_ns < 0 or vision_age_ns > self._stale_ns:
+            return SAFETY_VISION_STALE
+        if rule_halt or self.goals.halted:
+            return SAFETY_HALT
+        return SAFETY_OK
+
+    def _plan_robots(
+        self, world: WorldState, referee_command: str, limits: Limits, errors: list[str]
+    ) -> tuple[list[Decision], dict[int, RobotCommand]]:
+        """A goal for every controlled robot, then the planner for each; a robot without a
+        goal, or whose planning fails, is told to stop (the others go on)."""
+        wanted = self._controlled_ids(world)
+        goals = self.goals.goals(sorted(wanted), referee_command or None)
+        decisions: list[Decision] = []
+        commands: dict[int, RobotCommand] = {}
+        f = world.field
+        for robot in world.own:
+            if robot.id not in wanted:
+                continue
+            goal = goals.get(robot.id)
+            if goal is None:
+                self._states.pop(robot.id, None)
+                commands[robot.id] = RobotCommand.halt(robot.id)
+                continue
+            goal = clamp_to_field(goal, f.half_length, f.half_width, f.robot_radius)
+            state = self._states.get(robot.id, PlannerState())
+            try:
+                new_state, decision = self._plan(
+                    state, robot, goal, world, f, limits, self._cfg.planner
+                )
+            except Exception as exc:  # one robot's failure must not stop the others
+                errors.append(f"planner robot {robot.id}: {type(exc).__name__}: {exc}")
+                self._states.pop(robot.id, None)
+                commands[robot.id] = RobotCommand.halt(robot.id)
+                self.counts["planner_errors"] += 1
+                continue
+            self._states[robot.id] = new_state
+            decisions.append(decision)
+            c = decision.command
+            commands[robot.id] = RobotCommand(
+                robot.id, c.forward, c.left, c.angular, stop=decision.settled
+            )
+        return decisions, commands
+
+    def _encode(self, commands: Sequence[RobotCommand]) -> tuple[bytes, ...]:
+        frames = encode_frames(self._seq, commands)
+        self._seq = (self._seq + 1) & 0xFFFF
+        return frames
+
+    def _not_reported(self, errors: Sequence[str]) -> tuple[str, ...]:
+        new = tuple(dict.fromkeys(e for e in errors if e not in self._reported))
+        self._reported.update(new)
+        return new
 
     def stop_commands(self) -> tuple[RobotCommand, ...]:
         """A stop for every robot this AI has commanded or been told about."""
@@ -274,11 +327,8 @@ class TickCore:
         """What a tick outputs when ``step`` itself raised: every robot stops (safety "halt"),
         the error is in the record, and the next tick tries again."""
         commands = self.stop_commands()
-        frames = encode_frames(self._seq, commands)
-        self._seq = (self._seq + 1) & 0xFFFF
         self.counts["tick_errors"] += 1
-        new = () if error in self._reported else (error,)
-        self._reported.add(error)
+        last_vision = self.ingest.last_vision_ns
         return TickOutput(
             tick=tick,
             t_ns=t_ns,
@@ -288,34 +338,17 @@ class TickCore:
             world=None,
             decisions=(),
             commands=commands,
-            frames=frames,
-            vision_age_ns=-1 if self._last_vision_ns is None else t_ns - self._last_vision_ns,
+            frames=self._encode(commands),
+            vision_age_ns=-1 if last_vision is None else t_ns - last_vision,
             stage_ns={},
             counts=dict(self.counts),
             errors=(error,),
-            new_errors=new,
+            new_errors=self._not_reported([error]),
         )
 
     # -----------------------------------------------------------------------------------------
 
-    def _ingest(self, inputs: TickInputs) -> None:
-        for t_recv, data in inputs.referee:
-            state = self.referee_decoder.decode(data, t_recv)
-            if state is None:
-                continue
-            self.referee = state
-            side = state.blue_team_on_positive_half
-            if self._cfg.team.side_from_referee and side is not None:
-                self.tracker.set_side(side_from_referee(self._cfg.team.color, side))
-        for t_recv, data in inputs.vision:
-            for item in self.decoder.decode(data, t_recv):
-                if isinstance(item, CameraFrame):
-                    self.tracker.update(item)
-                    self._last_vision_ns = t_recv
-                elif isinstance(item, GeometryFrame) and not self._cfg.field.pin:
-                    self.tracker.update_geometry(item)
-
-    def _controlled_ids(self, world: WorldState | None) -> set[int]:
+    def _controlled_ids(self, world: WorldState) -> set[int]:
         allowed = set(self._cfg.team.robot_ids)
-        seen = {r.id for r in world.own} if world is not None else set()
+        seen = {r.id for r in world.own}
         return (seen & allowed) if allowed else seen

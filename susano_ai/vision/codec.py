@@ -35,6 +35,7 @@ from ..field import FieldGeometry
 from ..proto import ssl_vision_detection_pb2 as det_pb
 from ..proto import ssl_vision_geometry_pb2 as geo_pb
 from ..proto import ssl_vision_wrapper_pb2 as wrap_pb
+from ..units import s_to_ns
 from .frames import CameraFrame, DetectedBall, DetectedRobot, GeometryFrame
 
 MAX_ROBOT_ID = 15
@@ -153,8 +154,8 @@ class VisionDecoder:
         return CameraFrame(
             camera_id=camera,
             frame_number=d.frame_number,
-            t_capture_ns=round(t_capture * 1e9),
-            t_sent_ns=round(t_sent * 1e9),
+            t_capture_ns=s_to_ns(t_capture),
+            t_sent_ns=s_to_ns(t_sent),
             t_recv_ns=t_recv_ns,
             balls=tuple(balls),
             yellow=self._robots(d.robots_yellow),

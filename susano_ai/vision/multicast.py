@@ -103,6 +103,9 @@ class _Protocol(asyncio.DatagramProtocol):
     def error_received(self, exc: Exception) -> None:
         self._owner.errors += 1
 
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._owner._lost(exc)
+
 
 class DatagramReceiver:
     """Datagrams from a socket, each stamped with ``clock.now_ns()`` on arrival.
@@ -120,6 +123,8 @@ class DatagramReceiver:
         self._ready = asyncio.Event()
         self._arrived = asyncio.Event()
         self._transport: asyncio.DatagramTransport | None = None
+        self._closed = asyncio.Event()
+        self._error: Exception | None = None
         self.received = 0
         self.dropped = 0
         self.errors = 0
@@ -174,6 +179,18 @@ class DatagramReceiver:
             self._arrived.clear()
             await self._arrived.wait()
 
+    def _lost(self, exc: Exception | None) -> None:
+        self._error = exc
+        self._transport = None
+        self._closed.set()
+
+    async def run(self) -> None:
+        """Wait while the socket serves (the loop's callbacks fill the queue); return when it is
+        closed, raise the error that ended it if it failed."""
+        await self._closed.wait()
+        if self._error is not None:
+            raise OSError(f"datagram socket lost: {self._error}") from self._error
+
     def get_nowait(self) -> Datagram | None:
         return self._queue.popleft() if self._queue else None
 
@@ -190,6 +207,7 @@ class DatagramReceiver:
         if self._transport is not None:
             self._transport.close()
             self._transport = None
+        self._closed.set()
 
     async def __aenter__(self) -> DatagramReceiver:
         return self
