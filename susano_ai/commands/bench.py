@@ -25,6 +25,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "recording": ("susano_ai.bench.recording", "tick record conversion and MCAP writing"),
     "tick": ("susano_ai.bench.tick", "the whole tick, inputs to radio frames"),
     "sim": ("susano_ai.bench.sim", "embedded simulator real-time factor with 11 + 11 robots"),
+    "soak": ("susano_ai.bench.soak", "simulator + daemon for a long run: memory, ticks, losses"),
 }
 
 
