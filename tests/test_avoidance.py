@@ -44,8 +44,8 @@ def run_avoid(
     zones = penalty_zones(field, keeper, Limits(), S)
     virt = virtual_obstacles(zones, S.r_cr, S.e_cr)
     return avoid(
-        rx, ry, tx, ty, obstacles, zones, virt, field.playing_area(), held[0], held[1],
-        S.pass_width, S.side_hysteresis,
+        rx, ry, tx, ty, obstacles, zones=zones, virtuals=virt, field=field,
+        held_id=held[0], held_side=held[1], pass_width=S.pass_width, hysteresis=S.side_hysteresis,
     )  # fmt: skip
 
 

@@ -23,8 +23,8 @@ from susano_ai.planner.avoidance import (
     _WRAP_LIMIT,
     Avoidance,
     Obstacle,
-    _group,
     _line_closes,
+    _neighbour_chain,
     _ttp,
     avoid,
     braking_horizon,
@@ -237,7 +237,10 @@ def test_avoid_matches_the_reference_bit_for_bit(field: FieldGeometry, pass_widt
         virt = virtual_obstacles(zones, S.r_cr, S.e_cr)
         held = (rnd.choice([-1, -2, -5, 0, 1, 2, 3]), rnd.choice([-1, 0, 1]))
         args = (rx, ry, tx, ty, obs, zones, virt, field.playing_area(), held[0], held[1])
-        got = avoid(*args, pass_width, S.side_hysteresis)
+        got = avoid(
+            rx, ry, tx, ty, obs, zones=zones, virtuals=virt, field=field,
+            held_id=held[0], held_side=held[1], pass_width=pass_width, hysteresis=S.side_hysteresis,
+        )  # fmt: skip
         want = reference_avoid(*args, pass_width, S.side_hysteresis)
         assert same(tuple(got), want), (args, got, want)
 
@@ -251,7 +254,10 @@ def test_the_reference_sweep_reaches_every_rule() -> None:
         rx, ry, tx, ty, obs = random_world(rnd)
         zones = penalty_zones(F26, False, Limits(), S)
         virt = virtual_obstacles(zones, S.r_cr, S.e_cr)
-        a = avoid(rx, ry, tx, ty, obs, zones, virt, F26.playing_area(), -1, 0, 500.0, 0.35)
+        a = avoid(
+            rx, ry, tx, ty, obs, zones=zones, virtuals=virt, field=F26,
+            pass_width=500.0, hysteresis=0.35,
+        )  # fmt: skip
         notes.add(a.note.split(";")[0])
         inside += a.inside_ecr
         groups += len(a.members) > 1
@@ -276,7 +282,9 @@ def test_group_matches_breadth_first_chain() -> None:
             pts.append(pts[0])  # a duplicate position
         pw = rnd.choice([0.0, 300.0, 500.0, 800.0])
         start = rnd.randrange(len(pts))
-        assert _group(pts, len(pts), start, pw) == reference_group(pts, len(pts), start, pw)
+        assert _neighbour_chain(pts, len(pts), start, pw) == reference_group(
+            pts, len(pts), start, pw
+        )
 
 
 coord = st.floats(-7000.0, 7000.0, allow_nan=False)

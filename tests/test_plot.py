@@ -5,10 +5,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from susano_ai.cli import main
 from susano_ai.commands.plot import collect, lateness_summary
+from susano_ai.config import load_field_profile
+from susano_ai.plotting import PAPER_STYLE, PITCH_STYLE, FieldStyle, draw_field
 from susano_ai.recording.writer import Recorder
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -65,3 +68,31 @@ def test_collect_gathers_series_per_robot() -> None:
     assert data.decisions[0].targets == [(3000.0, -2000.0)]
     assert lateness_summary(data.lateness_us) == {"p50": 1.0, "p99": 1.0, "max": 1.0}
     assert lateness_summary([]) == {"p50": 0.0, "p99": 0.0, "max": 0.0}
+
+
+def _shapes(style: FieldStyle) -> tuple[list[tuple[str, list[list[float]]]], list[str]]:
+    """What ``draw_field`` puts on an axes: each artist's kind and points (data coordinates),
+    and the legend labels."""
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    draw_field(ax, load_field_profile("div-a-2026"), style)
+    shapes = [("line", np.asarray(ln.get_xydata()).round(6).tolist()) for ln in ax.lines]
+    for p in ax.patches:
+        pts = p.get_patch_transform().transform(p.get_path().vertices)
+        shapes.append((type(p).__name__, pts.round(6).tolist()))
+    return shapes, ax.get_legend_handles_labels()[1]
+
+
+def test_one_field_drawing_in_two_styles() -> None:
+    """``bench planner --plot`` and ``plot`` draw the same field: the lines, circle, areas and
+    goals coincide; the styles differ in colours, the ground (a patch on the pitch, the axes'
+    face on the paper style, which outlines the outer area instead) and the area's legend entry."""
+    paper, paper_labels = _shapes(PAPER_STYLE)
+    pitch, pitch_labels = _shapes(PITCH_STYLE)
+    outer = load_field_profile("div-a-2026").outer_area()
+    box = [[outer.x_min, outer.y_min], [outer.x_max, outer.y_min], [outer.x_max, outer.y_max]]
+    assert [s for s in paper if s[1][:3] != box] == [s for s in pitch if s[1][:3] != box]
+    # lines: halfway, 2 goals; patches: outer area, playing area, centre circle, 2 areas
+    assert len(paper) == len(pitch) == 8
+    assert paper_labels == ["own area"] and pitch_labels == []

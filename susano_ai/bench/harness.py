@@ -26,6 +26,7 @@ from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
 from ..scenario import Scenario, obstacle_position
 from ..settings import PlannerSettings
+from ..units import s_to_ns
 from ..world import RobotState, WorldState
 from .bound import bang_bang_time, shortest_path
 
@@ -173,7 +174,7 @@ def simulate(
             )
             for r, b in zip(scn.robots, bodies, strict=True)
         )
-        world = WorldState(int(t * 1e9), own, opponents, None, scn.field)
+        world = WorldState(s_to_ns(t), own, opponents, None, scn.field)
         decisions: list[Decision] = []
         for i, b in enumerate(bodies):
             t0 = timer() if timer is not None else 0

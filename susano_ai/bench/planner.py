@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.repeat <= 1000:
         print("susano-ai bench planner: --repeat must be in 1..1000", file=sys.stderr)
         return 2
-    config = config_from_args(args, default_profiles=("config/sim.toml",))
+    config = config_from_args(args, default_profiles=("sim",))
     try:
         scenarios = load_scenarios(args.scenarios)
     except ConfigError as exc:

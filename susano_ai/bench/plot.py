@@ -14,9 +14,9 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 from matplotlib.collections import LineCollection
-from matplotlib.patches import Circle, Rectangle
+from matplotlib.patches import Circle
 
-from ..field import FieldGeometry, Rect
+from ..plotting import PAPER_STYLE, draw_field
 from ..scenario import Scenario
 from ..settings import PlannerSettings
 from .harness import RunResult
@@ -27,7 +27,7 @@ def plot_run(scn: Scenario, result: RunResult, settings: PlannerSettings, path: 
     out = Path(path)
     fig, ax = plt.subplots(figsize=(9.0, 7.0), dpi=110)
     try:
-        _field(ax, scn.field)
+        draw_field(ax, scn.field, PAPER_STYLE)
         for k, tr in enumerate(result.obstacle_traces):
             if not tr:
                 continue
@@ -94,44 +94,6 @@ def plot_run(scn: Scenario, result: RunResult, settings: PlannerSettings, path: 
     finally:
         plt.close(fig)
     return out
-
-
-def _field(ax: Any, f: FieldGeometry) -> None:
-    ax.set_facecolor("#e8f3e8")
-    outer = f.outer_area()
-    play = f.playing_area()
-    _rect(ax, outer, "#bbbbbb", 0.8)
-    _rect(ax, play, "black", 1.2)
-    ax.plot([0.0, 0.0], [play.y_min, play.y_max], color="black", lw=0.8)
-    ax.add_patch(Circle((0.0, 0.0), f.center_circle_radius, fill=False, color="black", lw=0.8))
-    for area, label in ((f.own_penalty_area(), "own area"), (f.opponent_penalty_area(), "")):
-        ax.add_patch(
-            Rectangle(
-                (area.x_min, area.y_min),
-                area.x_max - area.x_min,
-                area.y_max - area.y_min,
-                facecolor="#d9c9f0",
-                edgecolor="purple",
-                lw=1.0,
-                label=label or None,
-            )
-        )
-    gh = f.goal_width / 2.0
-    for x, sgn in ((play.x_min, -1.0), (play.x_max, 1.0)):
-        ax.plot(
-            [x, x + sgn * f.goal_depth, x + sgn * f.goal_depth, x],
-            [-gh, -gh, gh, gh],
-            color="dimgrey",
-            lw=1.5,
-        )
-
-
-def _rect(ax: Any, r: Rect, color: str, lw: float) -> None:
-    ax.add_patch(
-        Rectangle(
-            (r.x_min, r.y_min), r.x_max - r.x_min, r.y_max - r.y_min, fill=False, ec=color, lw=lw
-        )
-    )
 
 
 def _limits(ax: Any, scn: Scenario, result: RunResult) -> None:

@@ -120,51 +120,20 @@ def collect(ticks: Iterable[TickRecord]) -> PlotData:
     return data
 
 
-def _draw_field(ax: Any, f: FieldGeometry) -> None:
-    from matplotlib.patches import Circle, Rectangle
-
-    line: dict[str, Any] = {"color": "white", "linewidth": 1.2, "fill": False}
-    hl, hw = f.half_length, f.half_width
-    outer = f.outer_area()
-    ax.add_patch(
-        Rectangle(
-            (outer.x_min, outer.y_min),
-            outer.x_max - outer.x_min,
-            outer.y_max - outer.y_min,
-            color="#2e7d32",
-            zorder=0,
-        )
-    )
-    ax.add_patch(Rectangle((-hl, -hw), 2 * hl, 2 * hw, zorder=1, **line))
-    ax.plot([0, 0], [-hw, hw], color="white", linewidth=1.2, zorder=1)
-    ax.add_patch(Circle((0, 0), f.center_circle_radius, zorder=1, **line))
-    for area in (f.own_penalty_area(), f.opponent_penalty_area()):
-        ax.add_patch(
-            Rectangle(
-                (area.x_min, area.y_min),
-                area.x_max - area.x_min,
-                area.y_max - area.y_min,
-                zorder=1,
-                **line,
-            )
-        )
-    gw = f.goal_width / 2.0
-    for sign in (-1, 1):
-        x0, x1 = sign * hl, sign * (hl + f.goal_depth)
-        ax.plot([x0, x1, x1, x0], [-gw, -gw, gw, gw], color="#dddddd", linewidth=2, zorder=1)
-    ax.set_xlim(outer.x_min, outer.x_max)
-    ax.set_ylim(outer.y_min, outer.y_max)
-    ax.set_aspect("equal")
-
-
 def plot_field(data: PlotData, title: str, path: Path, dpi: int) -> None:
     from matplotlib.collections import LineCollection
     from matplotlib.figure import Figure
 
+    from ..plotting import PITCH_STYLE, draw_field
+
     fig = Figure(figsize=(12, 9.2))
     ax = fig.add_subplot()
     if data.geometry is not None:
-        _draw_field(ax, data.geometry)
+        draw_field(ax, data.geometry, PITCH_STYLE)
+        outer = data.geometry.outer_area()
+        ax.set_xlim(outer.x_min, outer.x_max)
+        ax.set_ylim(outer.y_min, outer.y_max)
+        ax.set_aspect("equal")
     vmax = max((max(s.speed) for s in data.own.values() if s.speed), default=1.0)
     vmax = max(vmax, 0.1) if math.isfinite(vmax) else 3.0
     mappable = None

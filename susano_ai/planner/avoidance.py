@@ -42,7 +42,7 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
-from ..field import Rect
+from ..field import FieldGeometry, Rect
 from .penalty import PenaltyZone, penalty_rule, segment_hits_rect
 
 Obstacle = tuple[float, float, float, float, int]
@@ -78,21 +78,36 @@ def virtual_obstacles(zones: Sequence[PenaltyZone], r: float, e: float) -> list[
     return out
 
 
+# One call's DPL (Eq. 9) as every step below unpacks it: the robot (rx, ry), the target (tx, ty),
+# the unit vector (c, s) from the robot to the target, their distance X_T (mm). A plain tuple:
+# built every tick and unpacked by each step (a NamedTuple costs several times more for both).
+Dpl = tuple[float, float, float, float, float, float, float]
+# A candidate TTP of one side: (angle off the DPL, x, y in the DPL frame, Eq. 16 used)
+_Candidate = tuple[float, float, float, bool]
+# The widest tangent on one side: (member index, angle off the DPL, the member's circle in the
+# DPL frame: x, y, E_CR, squared distance); member -1: none
+_Tangent = tuple[int, float, float, float, float, float]
+
+
 def avoid(
     rx: float,
     ry: float,
     tx: float,
     ty: float,
     obstacles: Sequence[Obstacle],
+    *,
     zones: Sequence[PenaltyZone],
     virtuals: Sequence[Obstacle],
-    play: Rect,
-    held_id: int,
-    held_side: int,
+    field: FieldGeometry,
+    held_id: int = -1,
+    held_side: int = 0,
     pass_width: float,
     hysteresis: float,
 ) -> Avoidance:
-    """Apply the avoidance rules (module docstring) from (rx, ry) toward (tx, ty)."""
+    """Apply the avoidance rules (module docstring) from the robot (rx, ry) toward the target
+    (tx, ty), round ``obstacles`` and the keep-out ``zones`` (``virtuals``: their virtual
+    obstacles, from ``virtual_obstacles``) on ``field``. ``held_id`` and ``held_side`` are the
+    side memory of earlier ticks (-1 and 0: none)."""
     dx = tx - rx
     dy = ty - ry
     dist = math.hypot(dx, dy)
@@ -100,10 +115,42 @@ def avoid(
         return STRAIGHT
     c = dx / dist
     s = dy / dist
-    sqrt = math.sqrt
+    dpl = (rx, ry, tx, ty, c, s, dist)
     n_real = len(obstacles)
     allobs = list(obstacles)
     allobs.extend(virtuals)
+    best, entry = _first_blocking_circle(dpl, allobs)  # rule 1
+    best = _penalty_blocker(dpl, zones, n_real, best, entry)  # rule 2
+    if best < 0:
+        return STRAIGHT
+    if best >= n_real:
+        k = best - n_real
+        return _pass_virtual_obstacle(dpl, allobs[best], zones[k // 2], k % 2 == 0)  # rule 6
+    members = _neighbour_chain(allobs, n_real, best, pass_width)  # rule 3
+    if len(members) == 1:
+        ids: tuple[int, ...] = (allobs[best][4],)
+    else:
+        ids = tuple([allobs[m][4] for m in members])
+    left, right = _widest_tangents(dpl, allobs, members, best)  # rule 3
+    # rule 4; the playing area is built only here, on the ticks a real obstacle blocks
+    cand, notes = _open_sides(dpl, allobs, best, left, right, zones, field.playing_area())
+    if not cand:
+        return Avoidance(
+            allobs[best][4], 0, 0.0, math.nan, math.nan, False, ids, True, "both sides closed: wait"
+        )
+    side = _choose_side(cand, held_id, held_side, ids, hysteresis)  # rule 5
+    angle, lx, ly, inside = cand[side]
+    return Avoidance(
+        allobs[best][4], side, angle, rx + lx * c - ly * s, ry + lx * s + ly * c, inside, ids,
+        False, "; ".join(notes) if notes else "",
+    )  # fmt: skip
+
+
+def _first_blocking_circle(dpl: Dpl, allobs: Sequence[Obstacle]) -> tuple[int, float]:
+    """Rule 1: the index of the obstacle whose R_CR circle (shrunk when it holds the target) the
+    robot enters first along the DPL, and the distance to that entry; (-1, inf) for none."""
+    rx, ry, tx, ty, c, s, dist = dpl
+    sqrt = math.sqrt
     best = -1
     best_entry = math.inf
     for i, (ox, oy, r, _e, _id) in enumerate(allobs):
@@ -126,6 +173,16 @@ def avoid(
         if entry < best_entry:
             best_entry = entry
             best = i
+    return best, best_entry
+
+
+def _penalty_blocker(
+    dpl: Dpl, zones: Sequence[PenaltyZone], n_real: int, best: int, best_entry: float
+) -> int:
+    """Rule 2: the blocker ``best`` (entered at ``best_entry`` along the DPL), or the virtual
+    obstacle the penalty rule names (index ``n_real + 2 k`` for +P of zone k, ``+ 1`` for -P)
+    when the DPL enters that zone's keep-out rectangle before."""
+    rx, ry, tx, ty, _c, _s, dist = dpl
     # the penalty rule needs the DPL to cross a side line of the keep-out rectangle: with sane
     # coordinates (rounding far below 1 mm) a DPL whose bounding box stays more than 1 mm off
     # the rectangle cannot
@@ -144,35 +201,46 @@ def avoid(
         if rule is not None and rule[0] * dist < best_entry:
             best_entry = rule[0] * dist
             best = n_real + 2 * k + (0 if rule[1] > 0 else 1)
-    if best < 0:
-        return STRAIGHT
+    return best
 
-    if best >= n_real:  # a virtual obstacle: pass it with its area on the inside of the turn
-        bx, by, be = _local(allobs[best], rx, ry, tx, ty, c, s)
-        zone = zones[(best - n_real) // 2]
-        gx = 1.0 if zone.own else -1.0  # the area's front faces +x (own) or -x (opponent)
-        rise = (ty - ry) * gx
-        if abs(rise) >= 1.0:
-            # round the area's front, counter-clockwise for the own area when the target is at
-            # larger y: the area is then on the robot's left, the TTP on the right (-1)
-            side = -1 if rise > 0.0 else 1
-        else:
-            # the corner's outward diagonal, as seen along the line robot -> virtual obstacle
-            gy = 1.0 if (best - n_real) % 2 == 0 else -1.0
-            vx = bx * c - by * s
-            vy = bx * s + by * c
-            side = 1 if vx * gy - vy * gx >= 0.0 else -1
-        vid = allobs[best][4]
-        angle, lx, ly, inside = _ttp(bx, by, be, side)
-        return _result(rx, ry, c, s, vid, side, angle, lx, ly, inside, (vid,), "penalty area")
 
-    members = _group(allobs, n_real, best, pass_width)
-    # the widest tangent on each side (Eq. 15 with E_CR; Eq. 16 for the blocker inside E_CR):
-    # the member, its angle and its DPL-frame circle (x, y, e, squared distance)
+def _pass_virtual_obstacle(dpl: Dpl, ob: Obstacle, zone: PenaltyZone, positive: bool) -> Avoidance:
+    """Rule 6 for a virtual obstacle ``ob`` (+P of ``zone`` when ``positive``, else -P): its TTP
+    on the side that keeps the area on the inside of the turn."""
+    rx, ry, _tx, ty, c, s, _dist = dpl
+    bx, by, be = _local(ob, dpl)
+    gx = 1.0 if zone.own else -1.0  # the area's front faces +x (own) or -x (opponent)
+    rise = (ty - ry) * gx
+    if abs(rise) >= 1.0:
+        # round the area's front, counter-clockwise for the own area when the target is at
+        # larger y: the area is then on the robot's left, the TTP on the right (-1)
+        side = -1 if rise > 0.0 else 1
+    else:
+        # the corner's outward diagonal, as seen along the line robot -> virtual obstacle
+        gy = 1.0 if positive else -1.0
+        vx = bx * c - by * s
+        vy = bx * s + by * c
+        side = 1 if vx * gy - vy * gx >= 0.0 else -1
+    vid = ob[4]
+    angle, lx, ly, inside = _ttp(bx, by, be, side)
+    return Avoidance(
+        vid, side, angle, rx + lx * c - ly * s, ry + lx * s + ly * c, inside, (vid,), False,
+        "penalty area",
+    )  # fmt: skip
+
+
+def _widest_tangents(
+    dpl: Dpl, allobs: Sequence[Obstacle], members: Sequence[int], best: int
+) -> tuple[_Tangent, _Tangent]:
+    """Rule 3: over the group, the widest tangent on the left and on the right (Eq. 15 with
+    E_CR; Eq. 16 directions for the blocker ``best`` when the robot is inside its E_CR; another
+    member the robot is inside is skipped)."""
+    rx, ry, tx, ty, c, s, _dist = dpl
     left_a = -math.inf
     right_a = math.inf
-    left_m = right_m = -1
-    left_l = right_l = (0.0, 0.0, 0.0, 0.0)
+    left: _Tangent = (-1, left_a, 0.0, 0.0, 0.0, 0.0)
+    right: _Tangent = (-1, right_a, 0.0, 0.0, 0.0, 0.0)
+    sqrt = math.sqrt
     asin = math.asin
     atan2 = math.atan2
     for m in members:
@@ -199,22 +267,29 @@ def avoid(
             ra = t2 - t1
         if la > left_a:
             left_a = la
-            left_m = m
-            left_l = (xr, yr, e, d2)
+            left = (m, la, xr, yr, e, d2)
         if ra < right_a:
             right_a = ra
-            right_m = m
-            right_l = (xr, yr, e, d2)
-    if len(members) == 1:
-        ids: tuple[int, ...] = (allobs[best][4],)
-    else:
-        ids = tuple([allobs[m][4] for m in members])
-    cand: dict[int, tuple[float, float, float, bool]] = {}
+            right = (m, ra, xr, yr, e, d2)
+    return left, right
+
+
+def _open_sides(
+    dpl: Dpl,
+    allobs: Sequence[Obstacle],
+    best: int,
+    left: _Tangent,
+    right: _Tangent,
+    zones: Sequence[PenaltyZone],
+    play: Rect,
+) -> tuple[dict[int, _Candidate], list[str]]:
+    """Rule 4: the TTP of each side that is open (+1 left, -1 right), and a note for each side
+    closed by a field line or a penalty area (a side that wraps round the robot has none)."""
+    rx, ry, _tx, _ty, c, s, _dist = dpl
+    sqrt = math.sqrt
+    cand: dict[int, _Candidate] = {}
     notes: list[str] = []
-    for side, m, angle, (xr, yr, e, d2) in (
-        (1, left_m, left_a, left_l),
-        (-1, right_m, right_a, right_l),
-    ):
+    for side, (m, angle, xr, yr, e, d2) in ((1, left), (-1, right)):
         if m < 0 or abs(angle) > _WRAP_LIMIT:
             continue
         # the TTP of this member's circle (as ``_ttp``; the angle is the one found above)
@@ -237,10 +312,10 @@ def avoid(
             continue
         px = rx + lx * c - ly * s
         py = ry + lx * s + ly * c
-        hit = False
         # the segment robot -> TTP: a rectangle its bounding box does not reach cannot be hit
         lo_x, hi_x = (rx, px) if rx <= px else (px, rx)
         lo_y, hi_y = (ry, py) if ry <= py else (py, ry)
+        hit = False
         for z in zones:
             if (
                 hi_x > z.x_min
@@ -255,30 +330,32 @@ def avoid(
             notes.append(f"{'left' if side > 0 else 'right'} closed by a penalty area")
             continue
         cand[side] = (angle, lx, ly, inside and m == best)
-    if not cand:
-        return Avoidance(
-            allobs[best][4], 0, 0.0, math.nan, math.nan, False, ids, True, "both sides closed: wait"
-        )
+    return cand, notes
+
+
+def _choose_side(
+    cand: dict[int, _Candidate],
+    held_id: int,
+    held_side: int,
+    ids: tuple[int, ...],
+    hysteresis: float,
+) -> int:
+    """Rule 5: the held side while it is open and its blocker is in the group ``ids``, unless
+    the other side is cheaper by more than ``hysteresis``; else the open side with the smaller
+    deviation from the DPL (a tie goes to the left)."""
     if held_side in cand and held_id in ids:
-        side = held_side
         other = cand.get(-held_side)
         if other is not None and abs(other[0]) + hysteresis < abs(cand[held_side][0]):
-            side = -held_side
-    elif len(cand) == 2:
-        side = 1 if abs(cand[1][0]) <= abs(cand[-1][0]) else -1
-    else:
-        side = next(iter(cand))
-    angle, lx, ly, inside = cand[side]
-    return Avoidance(
-        allobs[best][4], side, angle, rx + lx * c - ly * s, ry + lx * s + ly * c, inside, ids,
-        False, "; ".join(notes) if notes else "",
-    )  # fmt: skip
+            return -held_side
+        return held_side
+    if len(cand) == 2:
+        return 1 if abs(cand[1][0]) <= abs(cand[-1][0]) else -1
+    return next(iter(cand))
 
 
-def _local(
-    ob: Obstacle, rx: float, ry: float, tx: float, ty: float, c: float, s: float
-) -> tuple[float, float, float]:
+def _local(ob: Obstacle, dpl: Dpl) -> tuple[float, float, float]:
     """Obstacle ``ob`` in the DPL frame, with its (possibly shrunk) E_CR radius."""
+    rx, ry, tx, ty, c, s, _dist = dpl
     ox, oy, r, e, _ = ob
     ux = ox - rx
     uy = oy - ry
@@ -303,26 +380,9 @@ def _ttp(xr: float, yr: float, e: float, side: int) -> tuple[float, float, float
     return a, length * math.cos(a), length * math.sin(a), False
 
 
-def _result(
-    rx: float,
-    ry: float,
-    c: float,
-    s: float,
-    bid: int,
-    side: int,
-    angle: float,
-    lx: float,
-    ly: float,
-    inside: bool,
-    ids: tuple[int, ...],
-    note: str,
-) -> Avoidance:
-    return Avoidance(
-        bid, side, angle, rx + lx * c - ly * s, ry + lx * s + ly * c, inside, ids, False, note
-    )
-
-
-def _group(allobs: Sequence[Obstacle], n_real: int, start: int, pass_width: float) -> list[int]:
+def _neighbour_chain(
+    allobs: Sequence[Obstacle], n_real: int, start: int, pass_width: float
+) -> list[int]:
     """The neighbour chain: real obstacles linked to ``start`` by centre distances < pass_width."""
     pw2 = pass_width * pass_width
     members = [start]

@@ -7,16 +7,17 @@ Order of one step:
 1. Obstacles and target: every other robot, a moving one where it will be when this robot
    passes it (``obstacles_for``, ``predict_horizon_s``); the goal, moved out of any penalty area
    the robot may not enter (``penalty.py``) and out to ``target_clearance`` from any obstacle
-   centre closer than that.
+   centre closer than that (``_target_and_obstacles``).
 2. Settle: within ``settle_distance`` of the target and slower than ``settle_speed`` (the last
    commanded speed and the measured speed) the robot is settled and is commanded zero; it stays
-   settled until pushed further than ``settle_release`` or given a new goal.
-3. Avoidance (``avoidance.py``): blocker, side (with hysteresis), TTP; direction of travel.
+   settled until pushed further than ``settle_release`` or given a new goal (``_settles``).
+3. Avoidance (``avoidance.py``): blocker, side (with hysteresis), TTP; the direction of travel,
+   through the heading guard (``_guarded_heading``, which also gives the closing cap).
 4. Speed: caps Eq. 6 (distance to the final target) or the final-approach cap, whichever is
    larger; Eq. 18 on the circle through robot, TTP and target (floored at
-   ``turning_cap_floor``); SP_max; the rule cap. SP0 is held ``sp0_cycles`` ticks when starting
-   from rest, then Eqs. 7-8 ramp toward the smallest cap. The rule cap (Limits.speed_cap) is
-   applied last and is never exceeded.
+   ``turning_cap_floor``, ``_turning_cap``); the closing cap; SP_max; the rule cap. SP0 is held
+   ``sp0_cycles`` ticks when starting from rest, then Eqs. 7-8 ramp toward the smallest cap
+   (``_ramped_speed``). The rule cap (Limits.speed_cap) is applied last and is never exceeded.
 5. Command: the speed along the direction of travel, turned into the ROBOT frame with
    ``robot.theta``; rotation toward ``goal.theta`` (gain ``heading_gain``, limit ``max_angular``),
    or none when the goal has no heading.
@@ -32,6 +33,7 @@ from ..settings import PlannerSettings
 from ..world import RobotState, WorldState
 from .avoidance import (
     STRAIGHT,
+    Avoidance,
     Obstacle,
     avoid,
     braking_horizon,
@@ -40,7 +42,7 @@ from .avoidance import (
     virtual_obstacles,
 )
 from .dpl import wrap_angle
-from .penalty import move_target_out, penalty_zones
+from .penalty import PenaltyZone, move_target_out, penalty_zones
 from .speed import approach_cap, eq6_cap, eq18_cap, ramp, turn_radius
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 
@@ -159,56 +161,137 @@ def plan(
     ) or not (cap_rule >= 0.0):
         return _halt(state, robot, goal, "bad input: non-finite robot, goal or speed cap")
     cap_rule = min(cap_rule, 1e3)
-
-    zones = penalty_zones(field, goal.keeper, limits, settings)
-    tx, ty = move_target_out(goal.x, goal.y, zones)
     measured = math.hypot(robot.vx, robot.vy)
     if not isfinite(measured):
         measured = 0.0
-    approach = None
-    d_goal = math.hypot(tx - rx, ty - ry)
-    if settings.predict_horizon_s > 0.0 and d_goal >= 1.0:
-        # straight to the target at the larger of its speed and SP0, until it gets there
-        speed = max(state.speed if isfinite(state.speed) else 0.0, measured, settings.sp0) * 1e3
-        horizon = min(settings.predict_horizon_s, d_goal / speed) if speed > 0.0 else 0.0
-        approach = Approach(rx, ry, (tx - rx) / d_goal, (ty - ry) / d_goal, speed, horizon)
-    obstacles = obstacles_for(robot.id, world, limits, settings, approach)
-    tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
+
+    # 1. obstacles and target
+    zones = penalty_zones(field, goal.keeper, limits, settings)
+    tx, ty, obstacles = _target_and_obstacles(
+        state, robot, goal, world, zones, measured, limits, settings
+    )
     dx = tx - rx
     dy = ty - ry
     dist = math.hypot(dx, dy)
 
-    new_goal = not (abs(goal.x - state.goal_x) <= 1.0 and abs(goal.y - state.goal_y) <= 1.0)
-    angular = _angular(goal, th, settings)
-    cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
-    cap_a = approach_cap(dist, settings)
+    # 2. settle
+    if _settles(state, goal, dist, measured, settings):
+        return _hold_still(state, robot, goal, tx, ty, dist, cap_rule, settings)
 
-    if (not new_goal and state.settled and dist <= settings.settle_release) or (
-        dist <= settings.settle_distance and max(state.speed, measured) < settings.settle_speed
-    ):
-        new_state = PlannerState(0.0, 0, state.side, state.blocker_id, goal.x, goal.y, True)
-        command = BodyVelocity(0.0, 0.0, angular) if angular else _ZERO
-        return new_state, Decision(
-            robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, cap_d, math.inf,
-            cap_rule, 0.0, 0.0, th, command, True, "", cap_a,
-        )  # fmt: skip
-
+    # 3. avoidance: the direction of travel
     virtuals = virtual_obstacles(zones, settings.r_cr, settings.e_cr)
     av = STRAIGHT
     if dist >= 1.0:
         av = avoid(
-            rx, ry, tx, ty, obstacles, zones, virtuals, field.playing_area(),
-            state.blocker_id, state.side, settings.pass_width, settings.side_hysteresis,
+            rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
+            held_id=state.blocker_id, held_side=state.side, pass_width=settings.pass_width,
+            hysteresis=settings.side_hysteresis,
         )  # fmt: skip
-
-    cap_t = math.inf
-    if av.side != 0 and settings.turning_cap:
-        b = math.hypot(tx - av.ttp_x, ty - av.ttp_y)
-        cap_t = max(eq18_cap(turn_radius(av.angle, b)), settings.turning_cap_floor)
     phi = math.atan2(dy, dx) + av.angle
+    obstacles.extend(virtuals)
+    hx, hy, cap_c = _guarded_heading(robot, measured, phi, tx, ty, obstacles, settings)
+
+    # 4. speed
+    cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
+    cap_a = approach_cap(dist, settings)
+    cap_t = _turning_cap(av, tx, ty, settings)
+    sp_max = min(settings.sp_max, max(cap_d, cap_a), cap_t, cap_c, cap_rule)
+    if av.waiting:
+        sp_max = 0.0
+    speed, cycles = _ramped_speed(state, sp_max, cap_c, cap_rule, settings)
+
+    # 5. command: the speed along the heading, in the robot's frame
+    vx = speed * hx
+    vy = speed * hy
+    ct = math.cos(th)
+    st = math.sin(th)
+    command = BodyVelocity(vx * ct + vy * st, vy * ct - vx * st, _angular(goal, th, settings))
+    held_side = av.side if av.side != 0 else state.side
+    held_id = av.blocker_id if av.blocker_id != -1 else state.blocker_id
+    new_state = PlannerState(speed, cycles + 1, held_side, held_id, goal.x, goal.y, False)
+    return new_state, Decision(
+        robot.id, tx, ty, dist, av.blocker_id, av.side, av.ttp_x, av.ttp_y, av.inside_ecr,
+        cap_d, cap_t, cap_rule, sp_max, speed, math.atan2(hy, hx), command, False, av.note,
+        cap_a, av.members, av.waiting,
+    )  # fmt: skip
+
+
+def _target_and_obstacles(
+    state: PlannerState,
+    robot: RobotState,
+    goal: Goal,
+    world: WorldState,
+    zones: tuple[PenaltyZone, ...],
+    measured: float,
+    limits: Limits,
+    settings: PlannerSettings,
+) -> tuple[float, float, list[Obstacle]]:
+    """Step 1: the goal moved out of the keep-out ``zones``, the obstacles (moving ones where
+    they will be when this robot passes them, straight to that target at the larger of its
+    speed and SP0), and the target moved out to ``target_clearance`` from them."""
+    rx = robot.x
+    ry = robot.y
+    tx, ty = move_target_out(goal.x, goal.y, zones)
+    approach = None
+    d_goal = math.hypot(tx - rx, ty - ry)
+    if settings.predict_horizon_s > 0.0 and d_goal >= 1.0:
+        last = state.speed if math.isfinite(state.speed) else 0.0
+        speed = max(last, measured, settings.sp0) * 1e3
+        horizon = min(settings.predict_horizon_s, d_goal / speed) if speed > 0.0 else 0.0
+        approach = Approach(rx, ry, (tx - rx) / d_goal, (ty - ry) / d_goal, speed, horizon)
+    obstacles = obstacles_for(robot.id, world, limits, settings, approach)
+    tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
+    return tx, ty, obstacles
+
+
+def _settles(
+    state: PlannerState, goal: Goal, dist: float, measured: float, settings: PlannerSettings
+) -> bool:
+    """Step 2: settled on the same goal and not pushed beyond ``settle_release``, or within
+    ``settle_distance`` and slower than ``settle_speed`` (commanded and measured)."""
+    new_goal = not (abs(goal.x - state.goal_x) <= 1.0 and abs(goal.y - state.goal_y) <= 1.0)
+    return (not new_goal and state.settled and dist <= settings.settle_release) or (
+        dist <= settings.settle_distance and max(state.speed, measured) < settings.settle_speed
+    )
+
+
+def _hold_still(
+    state: PlannerState,
+    robot: RobotState,
+    goal: Goal,
+    tx: float,
+    ty: float,
+    dist: float,
+    cap_rule: float,
+    settings: PlannerSettings,
+) -> tuple[PlannerState, Decision]:
+    """Step 2 for a settled robot: zero velocity; the rotation toward ``goal.theta`` goes on."""
+    angular = _angular(goal, robot.theta, settings)
+    cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
+    cap_a = approach_cap(dist, settings)
+    new_state = PlannerState(0.0, 0, state.side, state.blocker_id, goal.x, goal.y, True)
+    command = BodyVelocity(0.0, 0.0, angular) if angular else _ZERO
+    return new_state, Decision(
+        robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, cap_d, math.inf,
+        cap_rule, 0.0, 0.0, robot.theta, command, True, "", cap_a,
+    )  # fmt: skip
+
+
+def _guarded_heading(
+    robot: RobotState,
+    measured: float,
+    phi: float,
+    tx: float,
+    ty: float,
+    obstacles: list[Obstacle],
+    settings: PlannerSettings,
+) -> tuple[float, float, float]:
+    """Steps 3-4: the unit heading at ``phi`` through the heading guard, and the closing cap on
+    the rays along it, along the velocity and halfway between (when the robot moves)."""
+    rx = robot.x
+    ry = robot.y
     hx = math.cos(phi)
     hy = math.sin(phi)
-    obstacles.extend(virtuals)
     decel = settings.closing_decel
     horizon = braking_horizon(decel, settings.sp_max) if decel > 0.0 else 0.0
     hx, hy, near = guard_heading_near(rx, ry, hx, hy, tx, ty, obstacles, horizon)
@@ -222,33 +305,30 @@ def plan(
         norm = math.hypot(bx, by)
         if norm > 1e-6:
             directions.append((bx / norm, by / norm))
-    cap_c = closing_cap(rx, ry, directions, tx, ty, near, decel, settings.sp_max)
-    sp_max = min(settings.sp_max, max(cap_d, cap_a), cap_t, cap_c, cap_rule)
-    if av.waiting:
-        sp_max = 0.0
+    return hx, hy, closing_cap(rx, ry, directions, tx, ty, near, decel, settings.sp_max)
 
-    prev = state.speed if isfinite(state.speed) else 0.0
+
+def _turning_cap(av: Avoidance, tx: float, ty: float, settings: PlannerSettings) -> float:
+    """Step 4, Eq. 18: the cap from the circle through robot, TTP and target, floored at
+    ``turning_cap_floor``; inf when going straight or with the cap turned off."""
+    if av.side == 0 or not settings.turning_cap:
+        return math.inf
+    b = math.hypot(tx - av.ttp_x, ty - av.ttp_y)
+    return max(eq18_cap(turn_radius(av.angle, b)), settings.turning_cap_floor)
+
+
+def _ramped_speed(
+    state: PlannerState, sp_max: float, cap_c: float, cap_rule: float, settings: PlannerSettings
+) -> tuple[float, int]:
+    """Step 4, Eqs. 7-8: SP(k) and the ticks moving so far. SP0 for ``sp0_cycles`` ticks from
+    rest, then the ramp toward ``sp_max``; the closing and rule caps clamp it directly."""
+    prev = state.speed if math.isfinite(state.speed) else 0.0
     cycles = 0 if prev <= 0.0 else state.cycles
     if cycles < settings.sp0_cycles:
         speed = min(settings.sp0, sp_max)
     else:
         speed = ramp(prev, sp_max, settings)
-    speed = max(min(speed, cap_c, cap_rule), 0.0)
-
-    vx = speed * hx
-    vy = speed * hy
-    ct = math.cos(th)
-    st = math.sin(th)
-    command = BodyVelocity(vx * ct + vy * st, vy * ct - vx * st, angular)
-
-    held_side = av.side if av.side != 0 else state.side
-    held_id = av.blocker_id if av.blocker_id != -1 else state.blocker_id
-    new_state = PlannerState(speed, cycles + 1, held_side, held_id, goal.x, goal.y, False)
-    return new_state, Decision(
-        robot.id, tx, ty, dist, av.blocker_id, av.side, av.ttp_x, av.ttp_y, av.inside_ecr,
-        cap_d, cap_t, cap_rule, sp_max, speed, math.atan2(hy, hx), command, False, av.note,
-        cap_a, av.members, av.waiting,
-    )  # fmt: skip
+    return max(min(speed, cap_c, cap_rule), 0.0), cycles
 
 
 def _angular(goal: Goal, theta: float, settings: PlannerSettings) -> float:
