@@ -121,7 +121,9 @@ def test_teleport_robot_and_ball_through_the_control_protocol() -> None:
     core.run_for(1.0)
     ball = core.ball()
     assert ball is not None
-    assert 1800.0 < ball[0] < 2000.0  # rolled on, slowing down (0.35 m/s^2)
+    # Teleported without spin, it slides (3 m/s^2) down to 0.714 m/s in 95 ms (82 mm), then
+    # rolls (0.35 m/s^2) for the rest of the second (503 mm).
+    assert 1580.0 < ball[0] < 1590.0
     missing = protocol.SimulatorControl(
         None, (protocol.RobotTeleport("yellow", 9, None, 5.0, None, None, None, None, None),), None
     )

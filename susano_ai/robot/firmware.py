@@ -17,6 +17,11 @@ Each control interval (``robot.control_period_ms``):
    to the PI torque, so the integral does not wind up along a ramp and the robot does not
    overshoot (or creep back after a brake) by more than about 2 %; the paper does not say
    whether its drivers had one.
+
+The kicker and the dribbler (:meth:`Firmware.actuators`) follow the same command: its kick or chip
+speed and its dribbler level while it is valid, nothing when the command is missing, older than
+the watchdog time, or has the stop flag. The simulator reads them at every command and control
+interval and hands them to its physics, which kicks when the ball touches the mouth.
 """
 
 from __future__ import annotations
@@ -93,7 +98,14 @@ class Firmware:
 
     def on_command(self, command: RobotCommand, now_ns: int) -> None:
         """A command addressed to this robot (also the simulation protocol's way in)."""
-        values = (command.forward, command.left, command.angular)
+        values = (
+            command.forward,
+            command.left,
+            command.angular,
+            command.kick,
+            command.chip,
+            command.dribbler,
+        )
         if not all(math.isfinite(v) for v in values):
             self.counters.rejected += 1
             self.last_reject = "not_finite"
@@ -126,6 +138,19 @@ class Firmware:
             fwd, left = fwd * s.max_speed / speed, left * s.max_speed / speed
         ang = max(-s.max_angular, min(s.max_angular, cmd.angular))
         return fwd, left, ang
+
+    def actuators(self, now_ns: int) -> tuple[float, bool, float]:
+        """Kicker and dribbler now: the kick speed (m/s, 0: none), whether it is a chip, the
+        dribbler level 0..1. All off without a valid command (none, watchdog, stop flag)."""
+        cmd = self.command
+        if cmd is None or self.command_ns is None or cmd.stop:
+            return 0.0, False, 0.0
+        if now_ns - self.command_ns > self.watchdog_ns:
+            return 0.0, False, 0.0
+        dribbler = min(max(cmd.dribbler, 0.0), 1.0)
+        if cmd.chip > 0.0:
+            return cmd.chip, True, dribbler
+        return max(cmd.kick, 0.0), False, dribbler
 
     def _ramp(self, target: tuple[float, float, float], accel: float) -> tuple[float, float, float]:
         s = self.settings

@@ -4,7 +4,13 @@
 ``t_ns`` (0 at the start). Inputs are bytes with the time they arrive (radio payloads, simulation
 protocol messages), outputs are bytes with the time they are due (vision packets after
 ``sim.latency_ms``, minus the ``sim.loss`` share) and the ground truth (:meth:`poses`,
-:attr:`contacts`). The asyncio edge (``susano_ai.sim.simulator``) only moves these bytes.
+:meth:`ball_state`, :attr:`contacts`, and the goals and outs drained by :meth:`events`). The
+asyncio edge (``susano_ai.sim.simulator``) only moves these bytes.
+
+Kicker and dribbler: an own robot's firmware passes on its command's kick, chip and dribbler
+(radio payload or RobotControl), a protocol-driven opponent takes them from its RobotCommand
+(``kick_speed``, ``kick_angle``: 0 straight, else a chip at that angle; ``dribbler_speed`` rpm,
+on when above 0); the physics kicks when the ball touches the mouth.
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..config import Config
 from ..radio.payload import PayloadError, decode_frame
@@ -29,6 +35,8 @@ from .physics import (
     MOTOR,
     SCRIPTED,
     SLOTS_PER_TEAM,
+    BallEvent,
+    BallState,
     Contact,
     Pose,
     World,
@@ -63,7 +71,10 @@ class SimulatorCore:
         sim = config.sim
         self.own_color: TeamColor = config.team.color
         self.opp_color: TeamColor = other_color(self.own_color)
-        self.world = World(config.robot, sim, config.geometry, self.own_color)
+        self.world = World(
+            config.robot, sim, config.geometry, self.own_color, own_side=config.team.side
+        )
+        self.chip_angle_rad = math.radians(sim.chip_angle_deg)
         self.kinematics = Kinematics.from_settings(config.robot)
         self.firmware: dict[int, Firmware] = {}
         self.paths: dict[int, PathFn] = {}
@@ -85,6 +96,7 @@ class SimulatorCore:
             seed=sim.seed,
             geometry_period_s=sim.geometry_period_s,
             latency_ms=sim.latency_ms,
+            camera_height_mm=sim.camera_height_mm,
         )
         self.vision_period_ns = round(1e9 / sim.camera_hz)
         self.next_capture_ns = 0
@@ -157,6 +169,12 @@ class SimulatorCore:
         for slot, fw in self.firmware.items():
             if self.world.kind[slot] == MOTOR:
                 self.world.duty[slot] = fw.control(t, self.world.encoder_counts(slot, ppr))
+                self._actuate(slot, fw, t)
+
+    def _actuate(self, slot: int, fw: Firmware, t: int) -> None:
+        """The firmware's kicker and dribbler into the physics."""
+        kick, chip, dribbler = fw.actuators(t)
+        self.world.arm(slot, kick, chip, dribbler)
 
     def _opponents(self, t: int) -> None:
         t0 = self.paths_t0_ns
@@ -172,6 +190,7 @@ class SimulatorCore:
         for slot, last in self.protocol_ns.items():
             if t - last > self.protocol_timeout_ns:
                 self.world.kin_cmd[slot] = 0.0
+                self.world.arm(slot, 0.0, False, 0.0)
 
     def _capture(self, t_capture: int) -> None:
         blue: list[RobotPose] = []
@@ -181,8 +200,9 @@ class SimulatorCore:
             color, rid = robot_of(slot)
             pose = (rid, float(w.pos[slot, 0]), float(w.pos[slot, 1]), float(w.theta[slot]))
             (blue if color == "blue" else yellow).append(pose)
-        ball = (float(w.ball_pos[0]), float(w.ball_pos[1])) if w.ball_present else None
-        scene = Scene(blue=tuple(blue), yellow=tuple(yellow), ball=ball)
+        b = w.ball
+        ball = (b.x, b.y) if b.present else None
+        scene = Scene(blue=tuple(blue), yellow=tuple(yellow), ball=ball, ball_z=b.z)
         due = t_capture + self.latency_ns
         for packet in self.vision.build(self.epoch_ns + t_capture, scene):
             if self.loss > 0.0 and self._loss_rng.random() < self.loss:
@@ -212,15 +232,21 @@ class SimulatorCore:
         return None if self.world.kind[slot] == ABSENT else self.world.pose(slot)
 
     def ball(self) -> tuple[float, float, float, float] | None:
-        w = self.world
-        if not w.ball_present:
-            return None
-        return (
-            float(w.ball_pos[0]),
-            float(w.ball_pos[1]),
-            float(w.ball_vel[0]),
-            float(w.ball_vel[1]),
-        )
+        """The ball's x, y (mm) and vx, vy (m/s), or None without a ball."""
+        b = self.world.ball
+        return (b.x, b.y, b.vx, b.vy) if b.present else None
+
+    def ball_state(self) -> BallState | None:
+        """The ball with its height and vertical speed, and who holds it."""
+        return self.world.ball_state()
+
+    def last_touch(self) -> tuple[TeamColor, int] | None:
+        """The robot that touched the ball last (None: nobody since it was placed)."""
+        return self.world.ball.last_touch
+
+    def events(self) -> list[BallEvent]:
+        """Goals and outs since the last call, oldest first (the caller drains them)."""
+        return self.world.drain_events()
 
     @property
     def contacts(self) -> list[Contact]:
@@ -238,11 +264,14 @@ class SimulatorCore:
             return
         t = self.world.t_ns
         for cmd in frame.commands:
-            fw = self.firmware.get(slot_of(self.own_color, cmd.id))
+            slot = slot_of(self.own_color, cmd.id)
+            fw = self.firmware.get(slot)
             if fw is not None:
                 fw.on_command(cmd, t)
                 self.counters.radio_commands += 1
                 self._note_command(cmd, t)
+                self.world.chip_angle[slot] = self.chip_angle_rad
+                self._actuate(slot, fw, t)
 
     def _note_command(self, cmd: RobotCommand, t: int) -> None:
         """The first command that moves an own robot starts the scripted opponents' paths."""
@@ -267,7 +296,9 @@ class SimulatorCore:
             else:
                 ids.append(move.id)
         self.counters.protocol_errors += len(errors)
-        return protocol.encode_robot_control_response(errors, ids)
+        holder = self.world.ball.state().holder if self.world.ball.present else None
+        held = {holder[1]} if holder is not None and holder[0] == color else set()
+        return protocol.encode_robot_control_response(errors, ids, held)
 
     def _apply_move(self, color: TeamColor, move: protocol.Move) -> str:
         if not 0 <= move.id < SLOTS_PER_TEAM:
@@ -276,10 +307,14 @@ class SimulatorCore:
         w = self.world
         if w.kind[slot] == ABSENT:
             return f"no robot {color} {move.id} on the field"
+        kicker = (move.kick_speed, move.kick_angle, move.dribbler_speed)
+        if not all(math.isfinite(v) for v in kicker):
+            return f"robot {color} {move.id}: kick or dribbler is not finite"
         if move.frame is None:
-            return ""
+            return self._arm_only(slot, move) if any(kicker) else ""
         if not all(math.isfinite(v) for v in move.values):
             return f"robot {color} {move.id}: velocity is not finite"
+        kick, chip, dribbler = self._kicker(move)
         if move.frame == "wheels":
             fr, br, bl, fl = move.values
             # Wheels 1-4 sit at 40, 140, 220, 320 degrees: front-left, back-left, back-right,
@@ -298,17 +333,65 @@ class SimulatorCore:
                 c, s = math.cos(w.theta[slot]), math.sin(w.theta[slot])
                 vx, vy, ang = values
                 values = (c * vx + s * vy, -s * vx + c * vy, ang)
-            cmd = RobotCommand(id=move.id, forward=values[0], left=values[1], angular=values[2])
-            self.firmware[slot].on_command(cmd, t)
+            cmd = RobotCommand(
+                id=move.id,
+                forward=values[0],
+                left=values[1],
+                angular=values[2],
+                kick=0.0 if chip else kick,
+                chip=kick if chip else 0.0,
+                dribbler=dribbler,
+            )
+            fw = self.firmware[slot]
+            fw.on_command(cmd, t)
             if color == self.own_color:
                 self._note_command(cmd, t)
+            if chip:
+                w.chip_angle[slot] = math.radians(move.kick_angle)
+            self._actuate(slot, fw, t)
             return ""
+        w.arm(slot, kick, chip, dribbler, math.radians(move.kick_angle) if chip else None)
         w.kind[slot] = KINEMATIC
         self.paths.pop(slot, None)
         w.kin_cmd[slot] = values
         w.kin_local[slot] = frame == "local"
         self.protocol_ns[slot] = t
         return ""
+
+    def _arm_only(self, slot: int, move: protocol.Move) -> str:
+        """A RobotCommand without a move: the velocity stays as commanded, the kicker and the
+        dribbler take the new values."""
+        w = self.world
+        kick, chip, dribbler = self._kicker(move)
+        t = w.t_ns
+        if w.kind[slot] == MOTOR:
+            fw = self.firmware[slot]
+            last = fw.command
+            if last is None or last.stop or fw.target(t) is None:
+                last = RobotCommand(id=move.id)
+            fw.on_command(
+                replace(
+                    last, kick=0.0 if chip else kick, chip=kick if chip else 0.0, dribbler=dribbler
+                ),
+                t,
+            )
+            if chip:
+                w.chip_angle[slot] = math.radians(move.kick_angle)
+            self._actuate(slot, fw, t)
+            return ""
+        w.arm(slot, kick, chip, dribbler, math.radians(move.kick_angle) if chip else None)
+        self.protocol_ns[slot] = t
+        return ""
+
+    def _kicker(self, move: protocol.Move) -> tuple[float, bool, float]:
+        """A RobotCommand's kick speed (m/s), chip or not, and dribbler level 0..1."""
+        kick = max(0.0, move.kick_speed)
+        chip = kick > 0.0 and move.kick_angle > 0.0
+        rpm = self.config.radio.dribbler_max_rpm
+        dribbler = 0.0
+        if move.dribbler_speed > 0.0:
+            dribbler = min(1.0, move.dribbler_speed / rpm) if rpm > 0.0 else 1.0
+        return kick, chip, dribbler
 
     def handle_simulator_command(self, data: bytes) -> bytes:
         """A SimulatorCommand (teleports, speed); returns the SimulatorResponse."""
@@ -335,12 +418,13 @@ class SimulatorCore:
 
     def _teleport_ball(self, b: protocol.BallTeleport) -> None:
         w = self.world
-        cur = self.ball() or (0.0, 0.0, 0.0, 0.0)
-        values = (b.x, b.y, b.vx, b.vy)
+        s = w.ball.state() if w.ball.present else None
+        cur = (0.0,) * 6 if s is None else (s.x, s.y, s.z, s.vx, s.vy, s.vz)
+        values = (b.x, b.y, b.z, b.vx, b.vy, b.vz)
         if not all(v is None or math.isfinite(v) for v in values):
             return
-        x, y, vx, vy = (c if v is None else v for v, c in zip(values, cur, strict=True))
-        w.place_ball(x, y, vx, vy)
+        x, y, z, vx, vy, vz = (c if v is None else v for v, c in zip(values, cur, strict=True))
+        w.place_ball(x, y, vx, vy, z=z, vz=vz, roll=bool(b.roll))
 
     def _teleport_robot(self, t: protocol.RobotTeleport) -> str:
         if not 0 <= t.id < SLOTS_PER_TEAM:

@@ -23,8 +23,10 @@ Robots are 90 mm discs. Each has one of three motion models:
 
 Collisions between robots are resolved (pushed apart, the approaching normal velocity removed;
 scripted robots do not move) and recorded as :class:`Contact` when a pair starts overlapping
-(centres closer than 180 mm). The ball rolls with a constant deceleration and bounces off robots
-and the walls at the edge of the boundary.
+(centres closer than 180 mm). Every robot has a kicker and a dribbler at its flat mouth (armed
+through ``kick``, ``chip``, ``chip_angle``, ``dribbler``; the core sets them from the firmware
+or the simulation protocol). The ball (``ball.Ball``) slides, rolls, flies, bounces off the
+robots' real footprint, the goal frames and the walls, and reports goals and outs.
 """
 
 from __future__ import annotations
@@ -38,26 +40,41 @@ import numpy.typing as npt
 from ..field import FieldGeometry
 from ..robot.kinematics import Kinematics
 from ..robot.motor import FRICTION_SPEED, MotorParams
-from ..settings import RobotSettings, SimSettings, TeamColor
+from ..settings import RobotSettings, Side, SimSettings, TeamColor
 from ..units import s_to_ns
+from .ball import Ball, BallEvent, BallState, LineSide
+from .bodies import (
+    ABSENT,
+    BALL_RADIUS,
+    KINEMATIC,
+    MOTOR,
+    ROBOT_RADIUS,
+    SCRIPTED,
+    SLOTS_PER_TEAM,
+    Footprint,
+    robot_of,
+    slot_of,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
-SLOTS_PER_TEAM = 16
-ABSENT, MOTOR, KINEMATIC, SCRIPTED = 0, 1, 2, 3
-ROBOT_RADIUS = 90.0
-BALL_RADIUS = 21.5
-
-
-def slot_of(color: TeamColor, robot_id: int) -> int:
-    if not 0 <= robot_id < SLOTS_PER_TEAM:
-        raise ValueError(f"robot id {robot_id} outside 0..15")
-    return (0 if color == "blue" else SLOTS_PER_TEAM) + robot_id
-
-
-def robot_of(slot: int) -> tuple[TeamColor, int]:
-    color: TeamColor = "blue" if slot < SLOTS_PER_TEAM else "yellow"
-    return color, slot % SLOTS_PER_TEAM
+__all__ = [
+    "ABSENT",
+    "BALL_RADIUS",
+    "KINEMATIC",
+    "MOTOR",
+    "ROBOT_RADIUS",
+    "SCRIPTED",
+    "SLOTS_PER_TEAM",
+    "Ball",
+    "BallEvent",
+    "BallState",
+    "Contact",
+    "Pose",
+    "World",
+    "robot_of",
+    "slot_of",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,6 +112,7 @@ class World:
         sim: SimSettings,
         field: FieldGeometry,
         own_color: TeamColor,
+        own_side: Side = "negative",
     ) -> None:
         n = 2 * SLOTS_PER_TEAM
         self.own_color = own_color
@@ -112,9 +130,14 @@ class World:
         # frame (forward, left) where ``kin_local`` is set, else in the vision frame.
         self.kin_cmd: FloatArray = np.zeros((n, 3))
         self.kin_local = np.zeros(n, dtype=np.bool_)
-        self.ball_present = False
-        self.ball_pos: FloatArray = np.zeros(2)
-        self.ball_vel: FloatArray = np.zeros(2)
+        self.prev_vel: FloatArray = np.zeros((n, 2))
+        # Kicker and dribbler: the kick speed armed (m/s, 0: none), whether it is a chip and at
+        # what angle (rad), the dribbler (0..1), and when the kicker is charged (ns).
+        self.kick: FloatArray = np.zeros(n)
+        self.chip = np.zeros(n, dtype=np.bool_)
+        self.chip_angle: FloatArray = np.full(n, math.radians(sim.chip_angle_deg))
+        self.dribbler: FloatArray = np.zeros(n)
+        self.kick_ready_ns = np.zeros(n, dtype=np.int64)
         self.t_ns = 0
         self.contacts: list[Contact] = []
         self._touching: set[tuple[int, int]] = set()
@@ -135,10 +158,13 @@ class World:
         self.max_substep_s = 1.0 / (self.k_slip * (1.0 / self.wheel_mass + body))
         self.kin_accel = sim.kinematic_accel
         self.kin_ang_accel = sim.kinematic_angular_accel
-        self.ball_decel = sim.ball_decel
-        self.restitution = sim.ball_restitution
         area = field.outer_area()
         self.bounds = (area.x_min, area.x_max, area.y_min, area.y_max)
+        self.footprint = Footprint.with_mouth(ROBOT_RADIUS, sim.mouth_angle_deg)
+        other: TeamColor = "yellow" if own_color == "blue" else "blue"
+        own_goal: LineSide = own_side
+        far_goal: LineSide = "positive" if own_side == "negative" else "negative"
+        self.ball = Ball(sim, field, self.footprint, {own_goal: own_color, far_goal: other})
 
     # -- setup -----------------------------------------------------------------------------
 
@@ -165,6 +191,8 @@ class World:
         self.omega[slot] = 0.0
         self.u[slot] = 0.0
         self.duty[slot] = 0.0
+        self.arm(slot, 0.0, False, 0.0)
+        self.ball.release(slot)
         self._touching = {p for p in self._touching if slot not in p}
 
     def set_pose(
@@ -186,10 +214,45 @@ class World:
         fwd, left = c * vx + s * vy, -s * vx + c * vy
         self.u[slot] = self.jac @ np.array([fwd, left, omega])
 
-    def place_ball(self, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> None:
-        self.ball_present = True
-        self.ball_pos[:] = (x, y)
-        self.ball_vel[:] = (vx, vy)
+    def place_ball(
+        self,
+        x: float,
+        y: float,
+        vx: float = 0.0,
+        vy: float = 0.0,
+        *,
+        z: float = 0.0,
+        vz: float = 0.0,
+        roll: bool = False,
+    ) -> None:
+        """Put the ball somewhere (mm, m/s; ``z`` above the ground). Without ``roll`` a moving
+        ball has no spin yet and slides first."""
+        self.ball.place(x, y, z, vx, vy, vz, roll)
+
+    def arm(
+        self, slot: int, kick: float, chip: bool, dribbler: float, chip_angle: float | None = None
+    ) -> None:
+        """What a robot's kicker and dribbler do from now on: ``kick`` m/s (0: no kick; a chip
+        at ``chip_angle`` rad, default ``sim.chip_angle_deg``, when ``chip``), ``dribbler``
+        0..1."""
+        self.kick[slot] = kick
+        self.chip[slot] = chip
+        self.dribbler[slot] = dribbler
+        if chip_angle is not None:
+            self.chip_angle[slot] = chip_angle
+
+    @property
+    def ball_present(self) -> bool:
+        return self.ball.present
+
+    def ball_state(self) -> BallState | None:
+        return self.ball.state() if self.ball.present else None
+
+    def drain_events(self) -> list[BallEvent]:
+        """The goals and outs since the last call, oldest first."""
+        events = self.ball.events
+        self.ball.events = []
+        return events
 
     def present_slots(self) -> list[int]:
         return [int(i) for i in np.flatnonzero(self.kind != ABSENT)]
@@ -227,6 +290,7 @@ class World:
         collisions, ball."""
         present = self.kind != ABSENT
         own = self.own
+        self.prev_vel[:] = self.vel
         if (self.kind[own] == MOTOR).any():
             n_sub = max(1, math.ceil(dt_s / self.max_substep_s - 1e-9))
             for _ in range(n_sub):
@@ -241,8 +305,8 @@ class World:
         self.t_ns += s_to_ns(dt_s)
         self._walls(moving)
         self._collide(present)
-        if self.ball_present:
-            self._ball(dt_s, present)
+        if self.ball.present:
+            self.ball.step(dt_s, self.t_ns, np.flatnonzero(present), self)
 
     def _motor_substep(self, h: float) -> None:
         own = self.own
@@ -355,34 +419,3 @@ class World:
             self.pos[b] += n * overlap
             if rel < 0.0:
                 self.vel[b] -= n * rel
-
-    def _ball(self, dt_s: float, present: npt.NDArray[np.bool_]) -> None:
-        v = self.ball_vel
-        speed = math.hypot(v[0], v[1])
-        if speed > 0.0:
-            new = max(0.0, speed - self.ball_decel * dt_s)
-            v *= new / speed
-        self.ball_pos += v * (1000.0 * dt_s)
-        e = self.restitution
-        lim = ROBOT_RADIUS + BALL_RADIUS
-        idx = np.flatnonzero(present)
-        if len(idx):
-            diff = self.ball_pos[None, :] - self.pos[idx]
-            dist = np.hypot(diff[:, 0], diff[:, 1])
-            for k in np.flatnonzero(dist < lim):
-                slot = int(idx[k])
-                d = float(dist[k])
-                n = diff[k] / d if d > 1e-9 else np.array([1.0, 0.0])
-                self.ball_pos[:] = self.pos[slot] + n * lim
-                rel = float((v - self.vel[slot]) @ n)
-                if rel < 0.0:
-                    v -= (1.0 + e) * rel * n
-        x0, x1, y0, y1 = self.bounds
-        r = BALL_RADIUS
-        for axis, lo, hi in ((0, x0 + r, x1 - r), (1, y0 + r, y1 - r)):
-            if self.ball_pos[axis] < lo:
-                self.ball_pos[axis] = lo
-                v[axis] = abs(v[axis]) * e
-            elif self.ball_pos[axis] > hi:
-                self.ball_pos[axis] = hi
-                v[axis] = -abs(v[axis]) * e

@@ -8,7 +8,7 @@ No protobuf type leaves this module.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -38,11 +38,15 @@ class Move:
     """One robot's move command. ``frame`` says what ``values`` are: local (forward, left m/s,
     angular rad/s CCW), global (x, y m/s in the vision frame, angular), or wheels (front_right,
     back_right, back_left, front_left surface speeds, m/s). ``values`` is empty when the command
-    carried no move."""
+    carried no move. ``kick_speed`` (m/s, 0: no kick) leaves at ``kick_angle`` degrees above the
+    ground (0: a straight kick, else a chip); ``dribbler_speed`` is in rpm (0: off)."""
 
     id: int
     frame: MoveFrame | None
     values: tuple[float, ...]
+    kick_speed: float = 0.0
+    kick_angle: float = 0.0
+    dribbler_speed: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +68,9 @@ class BallTeleport:
     y: float | None
     vx: float | None  # m/s
     vy: float | None
+    z: float | None = None  # mm above the ground
+    vz: float | None = None  # m/s
+    roll: bool | None = None  # rolling already (else a moving ball slides first)
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,7 +102,16 @@ def decode_robot_control(data: bytes) -> list[Move]:
                 wv = cmd.move_command.wheel_velocity
                 frame = "wheels"
                 values = (wv.front_right, wv.back_right, wv.back_left, wv.front_left)
-        moves.append(Move(id=cmd.id, frame=frame, values=values))
+        moves.append(
+            Move(
+                id=cmd.id,
+                frame=frame,
+                values=values,
+                kick_speed=float(cmd.kick_speed),
+                kick_angle=float(cmd.kick_angle),
+                dribbler_speed=float(cmd.dribbler_speed),
+            )
+        )
     return moves
 
 
@@ -118,7 +134,13 @@ def decode_simulator_command(data: bytes) -> SimulatorControl:
     if c.HasField("teleport_ball"):
         b = c.teleport_ball
         ball = BallTeleport(
-            x=_opt(b, "x", 1000.0), y=_opt(b, "y", 1000.0), vx=_opt(b, "vx"), vy=_opt(b, "vy")
+            x=_opt(b, "x", 1000.0),
+            y=_opt(b, "y", 1000.0),
+            vx=_opt(b, "vx"),
+            vy=_opt(b, "vy"),
+            z=_opt(b, "z", 1000.0),
+            vz=_opt(b, "vz"),
+            roll=b.roll if b.HasField("roll") else None,
         )
     robots = []
     for t in c.teleport_robot:
@@ -147,8 +169,12 @@ def decode_simulator_command(data: bytes) -> SimulatorControl:
 
 
 def encode_robot_control_response(
-    errors: Sequence[tuple[str, str]], feedback_ids: Sequence[int]
+    errors: Sequence[tuple[str, str]],
+    feedback_ids: Sequence[int],
+    ball_contact: Collection[int] = (),
 ) -> bytes:
+    """The answer: the errors, and one RobotFeedback per id (``dribbler_ball_contact`` set for
+    the ids in ``ball_contact``)."""
     msg = ssl_simulation_robot_feedback_pb2.RobotControlResponse()
     for code, text in errors:
         e = msg.errors.add()
@@ -157,8 +183,18 @@ def encode_robot_control_response(
     for rid in feedback_ids:
         f = msg.feedback.add()
         f.id = rid
-        f.dribbler_ball_contact = False
+        f.dribbler_ball_contact = rid in ball_contact
     return msg.SerializeToString()
+
+
+def decode_ball_contacts(data: bytes) -> dict[int, bool]:
+    """``dribbler_ball_contact`` per robot id of a RobotControlResponse (for clients, tests)."""
+    msg = ssl_simulation_robot_feedback_pb2.RobotControlResponse()
+    try:
+        msg.ParseFromString(data)
+    except DecodeError as exc:
+        raise ProtocolError("PARSE", f"not a RobotControlResponse: {exc}") from None
+    return {f.id: f.dribbler_ball_contact for f in msg.feedback}
 
 
 def encode_simulator_response(errors: Sequence[tuple[str, str]]) -> bytes:
@@ -188,6 +224,11 @@ def encode_robot_control(moves: Sequence[Move]) -> bytes:
         elif move.frame == "wheels":
             wv = cmd.move_command.wheel_velocity
             wv.front_right, wv.back_right, wv.back_left, wv.front_left = v
+        if move.kick_speed:
+            cmd.kick_speed = move.kick_speed
+            cmd.kick_angle = move.kick_angle
+        if move.dribbler_speed:
+            cmd.dribbler_speed = move.dribbler_speed
     return msg.SerializeToString()
 
 
@@ -197,11 +238,19 @@ def encode_simulator_command(control: SimulatorControl) -> bytes:
     if control.ball is not None:
         b = control.ball
         tb = c.teleport_ball
-        for name, value, scale in (("x", b.x, 1e-3), ("y", b.y, 1e-3), ("vx", b.vx, 1.0)):
+        ball_fields = (
+            ("x", b.x, 1e-3),
+            ("y", b.y, 1e-3),
+            ("z", b.z, 1e-3),
+            ("vx", b.vx, 1.0),
+            ("vy", b.vy, 1.0),
+            ("vz", b.vz, 1.0),
+        )
+        for name, value, scale in ball_fields:
             if value is not None:
                 setattr(tb, name, value * scale)
-        if b.vy is not None:
-            tb.vy = b.vy
+        if b.roll is not None:
+            tb.roll = b.roll
     for r in control.robots:
         t = c.teleport_robot.add()
         t.id.id = r.id

@@ -7,6 +7,12 @@ frame numbers and a geometry packet (with the penalty-area sizes) once per
 ``geometry_period_s``. :func:`demo_scene` is a scripted scene for demos and tests. The embedded
 simulator drives the builder with its own physics; ``susano_ai.vision.publisher`` is the thin
 asyncio edge that sends the packets on multicast.
+
+A ball in the air is reported as SSL-Vision reports it: one camera cannot see height, so it puts
+the ball where the ray from the camera through the ball meets the plane of a ball lying on the
+carpet. Each camera hangs ``camera_height_mm`` above the centre of its share of the field, so two
+cameras that both see a chipped ball report it at two different places; a ball on the ground is
+reported where it is. The detection's ``z`` stays 0, as SSL-Vision sends it.
 """
 
 from __future__ import annotations
@@ -32,24 +38,45 @@ class Scene:
     blue: tuple[RobotPose, ...] = ()
     yellow: tuple[RobotPose, ...] = ()
     ball: tuple[float, float] | None = None
+    ball_z: float = 0.0  # height of the ball's bottom above the carpet (mm)
 
 
 @dataclass(frozen=True, slots=True)
 class CameraModel:
-    """One camera: it reports what lies inside ``view`` (its share of the field plus overlap)."""
+    """One camera: it reports what lies inside ``view`` (its share of the field plus overlap),
+    looking down from ``height`` mm above ``centre`` (default: the centre of ``view``)."""
 
     camera_id: int
     view: Rect
+    centre: tuple[float, float] | None = None
+    height: float = 4000.0
 
     def sees(self, x: float, y: float) -> bool:
         return self.view.contains(x, y)
 
+    def project(self, x: float, y: float, z: float, radius: float) -> tuple[float, float] | None:
+        """Where this camera reports a ball whose bottom is ``z`` above the carpet: the ray from
+        the camera through the ball's centre meets the plane of a lying ball's centre (None: the
+        ball is at or above the camera)."""
+        if z <= 0.0:
+            return x, y
+        cx, cy = self.centre or (
+            (self.view.x_min + self.view.x_max) / 2.0,
+            (self.view.y_min + self.view.y_max) / 2.0,
+        )
+        above = self.height - radius - z
+        if above <= 0.0:
+            return None
+        k = (self.height - radius) / above
+        return cx + (x - cx) * k, cy + (y - cy) * k
+
 
 def camera_grid(
-    field: FieldGeometry, count: int = 4, overlap_mm: float = 400.0
+    field: FieldGeometry, count: int = 4, overlap_mm: float = 400.0, height_mm: float = 4000.0
 ) -> tuple[CameraModel, ...]:
     """``count`` cameras in a grid over the field and its boundary, neighbours overlapping by
-    ``overlap_mm`` (an even count of 4 or more makes two rows; otherwise one row)."""
+    ``overlap_mm`` (an even count of 4 or more makes two rows; otherwise one row), each
+    ``height_mm`` above the centre of its cell."""
     if count < 1:
         raise ValueError("at least one camera is needed")
     rows = 2 if count >= 4 and count % 2 == 0 else 1
@@ -69,7 +96,8 @@ def camera_grid(
                 y0 - (half if row > 0 else 0.0),
                 y0 + height + (half if row < rows - 1 else 0.0),
             )
-            cameras.append(CameraModel(camera_id=len(cameras), view=view))
+            centre = (x0 + width / 2.0, y0 + height / 2.0)
+            cameras.append(CameraModel(len(cameras), view, centre, height_mm))
     return tuple(cameras)
 
 
@@ -105,14 +133,19 @@ def build_frames(
     noise_mm: float = 2.0,
     noise_rad: float = 0.01,
     latency_ns: int = 0,
+    ball_radius: float = 21.5,
 ) -> list[bytes]:
     """One detection packet per camera for the scene at ``t_capture_ns``, with Gaussian noise
-    drawn from ``rng`` independently per camera (a robot in an overlap is reported twice)."""
+    drawn from ``rng`` independently per camera (a robot in an overlap is reported twice; a
+    ball in the air at the place each camera projects it to)."""
     packets = []
     for camera, number in zip(cameras, frame_numbers, strict=True):
         balls: tuple[DetectedBall, ...] = ()
-        if scene.ball is not None and camera.sees(*scene.ball):
-            bx, by = scene.ball
+        seen = None
+        if scene.ball is not None:
+            seen = camera.project(scene.ball[0], scene.ball[1], scene.ball_z, ball_radius)
+        if seen is not None and camera.sees(*seen):
+            bx, by = seen
             balls = (
                 DetectedBall(
                     x=bx + rng.gauss(0.0, noise_mm),
@@ -148,9 +181,10 @@ class FrameBuilder:
         seed: int = 0,
         geometry_period_s: float = 1.0,
         latency_ms: float = 0.0,
+        camera_height_mm: float = 4000.0,
     ) -> None:
         self.field = field
-        self.cameras = camera_grid(field, cameras, overlap_mm)
+        self.cameras = camera_grid(field, cameras, overlap_mm, camera_height_mm)
         self.noise_mm = noise_mm
         self.noise_rad = noise_rad
         self.rng = random.Random(seed)
@@ -175,6 +209,7 @@ class FrameBuilder:
             noise_mm=self.noise_mm,
             noise_rad=self.noise_rad,
             latency_ns=self.latency_ns,
+            ball_radius=self.field.ball_radius,
         )
         self._frame_numbers = [n + 1 for n in self._frame_numbers]
         return packets
