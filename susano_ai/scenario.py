@@ -87,6 +87,16 @@ class Scenario:
     source: str = ""
 
     @property
+    def keeper_id(self) -> int:
+        """Our keeper for the rules: the robot marked ``keeper``, else an id no robot of the
+        scenario has (the rules then let none of them into our defense area)."""
+        marked = [r.id for r in self.robots if r.keeper]
+        if marked:
+            return min(marked)
+        used = {r.id for r in self.robots}
+        return next(i for i in range(16) if i not in used) if len(used) < 16 else 0
+
+    @property
     def scripted(self) -> bool:
         """Some robot has waypoints or timed targets: a script for the daemon (``susano-ai
         sim``), not a start-to-target run the planner benchmark can measure."""

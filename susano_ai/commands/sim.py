@@ -24,6 +24,7 @@ from ..report import summarize
 from ..scenario import Scenario, find_scenario
 from ..service.app import serve
 from ..service.daemon import Daemon
+from ..service.preflight import check_interfaces
 from ..tick.record import TickRecord
 from . import config_from_args, subparser
 
@@ -74,9 +75,11 @@ def _sim(args: argparse.Namespace) -> int:
             [
                 f'field.profile="{scenario.field.name}"',
                 f'radio.port_file="{cfg.sim.xbee_port_file}"',
+                f"team.keeper_id={scenario.keeper_id}",
             ],
             "sim",
         )
+        check_interfaces(cfg)  # before the simulator starts (serve checks again)
     except ConfigError as exc:
         print(f"susano-ai sim: {exc}", file=sys.stderr)
         return 2
@@ -88,6 +91,9 @@ def _sim(args: argparse.Namespace) -> int:
         return asyncio.run(_main(args, cfg, scenario))
     except KeyboardInterrupt:
         return 0
+    except ConfigError as exc:  # found at start: e.g. vision.interface is not this machine's
+        print(f"susano-ai: config error: {exc}", file=sys.stderr)
+        return 2
     except OSError as exc:  # the control socket is taken, the recording dir is not writable...
         print(f"susano-ai sim: {exc}", file=sys.stderr)
         return 1

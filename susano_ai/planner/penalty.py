@@ -146,3 +146,48 @@ def segment_hits_rect(x0: float, y0: float, x1: float, y1: float, r: Rect | Pena
                 return False
             t1 = min(t1, t)
     return t1 - t0 > 1e-9
+
+
+def _entry(x0: float, y0: float, x1: float, y1: float, r: Rect) -> float | None:
+    """Where (as a fraction 0..1) the segment from (x0, y0) to (x1, y1) first enters the inside
+    of ``r`` (0 when it starts inside), or None when it never does."""
+    t0 = 0.0
+    t1 = 1.0
+    dx = x1 - x0
+    dy = y1 - y0
+    for p, q in ((-dx, x0 - r.x_min), (dx, r.x_max - x0), (-dy, y0 - r.y_min), (dy, r.y_max - y0)):
+        if p == 0.0:
+            if q <= 0.0:
+                return None
+            continue
+        t = q / p
+        if p < 0.0:
+            if t > t1:
+                return None
+            t0 = max(t0, t)
+        else:
+            if t < t0:
+                return None
+            t1 = min(t1, t)
+    return t0 if t1 - t0 > 1e-9 else None
+
+
+def zones_to_keep(
+    zones: tuple[PenaltyZone, ...], rx: float, ry: float, gx: float, gy: float, field: FieldGeometry
+) -> tuple[PenaltyZone, ...]:
+    """``zones`` less those the robot stands in and is leaving: its goal is outside the zone and
+    its straight way there does not enter the area itself later (it may start inside it). Such a
+    robot (a keeper that lost its role, one pushed in) drives out by the shortest way; one that
+    slips into the margin on its way round the area (its way crosses the area) keeps the zone."""
+    if not any(z.x_min < rx < z.x_max and z.y_min < ry < z.y_max for z in zones):
+        return zones
+    kept = []
+    for z in zones:
+        inside = z.x_min < rx < z.x_max and z.y_min < ry < z.y_max
+        if inside and not (z.x_min < gx < z.x_max and z.y_min < gy < z.y_max):
+            area = field.own_penalty_area() if z.own else field.opponent_penalty_area()
+            t = _entry(rx, ry, gx, gy, area)
+            if t is None or t <= 0.0:
+                continue
+        kept.append(z)
+    return tuple(kept)

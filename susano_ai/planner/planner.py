@@ -42,7 +42,7 @@ from .avoidance import (
     virtual_obstacles,
 )
 from .dpl import wrap_angle
-from .penalty import PenaltyZone, move_target_out, penalty_zones
+from .penalty import PenaltyZone, move_target_out, penalty_zones, zones_to_keep
 from .speed import approach_cap, eq6_cap, eq18_cap, ramp, turn_radius
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 
@@ -50,6 +50,8 @@ from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 OWN_ID_OFFSET = 100
 # Obstacle id of the ball when Limits.avoid_ball_mm asks to keep away from it.
 BALL_ID = -10
+# Obstacle ids of the rules' keep-out discs (Limits.keep_out): -20, -21, ...
+KEEP_OUT_ID = -20
 
 _ZERO = BodyVelocity(0.0, 0.0, 0.0)
 
@@ -117,6 +119,8 @@ def obstacles_for(
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius
         out.append((ball.x, ball.y, br, br + (e - r), BALL_ID))
+    for k, (x, y, kr) in enumerate(limits.keep_out):
+        out.append((x, y, kr, kr + (e - r), KEEP_OUT_ID - k))
     return out
 
 
@@ -167,6 +171,7 @@ def plan(
 
     # 1. obstacles and target
     zones = penalty_zones(field, goal.keeper, limits, settings)
+    zones = zones_to_keep(zones, rx, ry, goal.x, goal.y, field)
     tx, ty, obstacles = _target_and_obstacles(
         state, robot, goal, world, zones, measured, limits, settings
     )

@@ -13,17 +13,24 @@ class Goal:
     y: float
     theta: float | None = None
     keeper: bool = False
+    # The robot that takes our restart (kick-off, free kick, penalty, ball placement): the one
+    # the rules let near the ball. The goal source names it.
+    kicker: bool = False
 
 
 @dataclass(frozen=True, slots=True)
 class Limits:
     """Caps that the situation puts in force on top of the planner's own: ``speed_cap`` (m/s) is
     never exceeded (1.5 m/s during STOP, 0 in HALT); ``avoid_ball_mm`` > 0 keeps that distance
-    from the ball; ``avoid_opponent_area_mm`` > 0 keeps that distance from the opponent area."""
+    from the ball; ``avoid_opponent_area_mm`` > 0 keeps that distance (centre to area) from the
+    opponent area; ``keep_out`` lists the rules' other keep-out discs."""
 
     speed_cap: float = 3.0
     avoid_ball_mm: float = 0.0
     avoid_opponent_area_mm: float = 0.0
+    # Discs (x, y, r) the robot's centre must stay out of: the rules' keep-out shapes (a
+    # placement's segment as a chain of discs), avoided like robots of radius r.
+    keep_out: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

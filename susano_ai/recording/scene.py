@@ -187,6 +187,7 @@ def build_scene(rec: TickRecord, include_field: bool = True) -> SceneUpdate:
     label.font_size = 16.0
     label.scale_invariant = True
     _set_pose(label.pose, -world.field.half_length, world.field.half_width + 300.0, 0.1)
-    label.text = f"tick {rec.tick}  {rec.safety}  {rec.referee_command}"
+    game = f"  {rec.game_state}" if rec.game_state else ""
+    label.text = f"tick {rec.tick}  {rec.safety}  {rec.referee_command}{game}"
     _set_color(label.color, LINE_COLOR)
     return update

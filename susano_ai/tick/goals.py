@@ -2,8 +2,11 @@
 
 Precedence, highest first: a live ``halt`` (every robot stops), a live ``goto`` for that robot, the
 scenario's target for it, the formation for the current game state. A robot with no goal holds
-still. Live commands arrive through the control socket as :class:`ControlCommand` values and
-are applied at the start of a tick, so a recording that stores them replays exactly.
+still. A live ``halt`` holds until ``resume``: no other command lifts it (a ``goto`` that arrives
+while halted is kept, and is where that robot goes once resumed; a scenario script's gotos are
+commands like any other). Live commands arrive through the control socket as
+:class:`ControlCommand` values and are applied at the start of a tick, so a recording that stores
+them replays exactly.
 """
 
 from __future__ import annotations
@@ -84,32 +87,44 @@ def _finite(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-# Referee commands grouped into the formation keys a config can define.
-_STATE_OF_COMMAND = {
-    "HALT": "halt",
-    "STOP": "stop",
-    "NORMAL_START": "running",
-    "FORCE_START": "running",
-    "TIMEOUT_YELLOW": "timeout",
-    "TIMEOUT_BLUE": "timeout",
-    "BALL_PLACEMENT_YELLOW": "stop",
-    "BALL_PLACEMENT_BLUE": "stop",
-    "GOAL_YELLOW": "stop",
-    "GOAL_BLUE": "stop",
-}
+# The formation keys a config can define, from the finest to the coarsest: a game state
+# (docs/rules.md) looks for its own key first, then the coarser ones, then "default".
+FORMATION_KEYS = (
+    "default",
+    "halt",
+    "stop",
+    "timeout",
+    "running",
+    "kickoff",
+    "kickoff_ours",
+    "kickoff_ours_prepare",
+    "kickoff_theirs",
+    "kickoff_theirs_prepare",
+    "free_kick",
+    "free_kick_ours",
+    "free_kick_theirs",
+    "penalty",
+    "penalty_ours",
+    "penalty_ours_prepare",
+    "penalty_theirs",
+    "penalty_theirs_prepare",
+    "placement",
+    "placement_ours",
+    "placement_theirs",
+    "keeper",
+)
 
 
-def game_state_key(referee_command: str | None) -> str:
-    """The formation key for a referee command: halt, stop, running, timeout, kickoff, ..."""
-    if referee_command is None:
-        return "running"
-    if referee_command.startswith("PREPARE_KICKOFF"):
-        return "kickoff"
-    if referee_command.startswith("PREPARE_PENALTY"):
-        return "penalty"
-    if "FREE" in referee_command:
-        return "free_kick"
-    return _STATE_OF_COMMAND.get(referee_command, "running")
+def formation_keys(game_state: str) -> tuple[str, ...]:
+    """The formation keys a game state tries, finest first (``default`` is the last resort):
+    "kickoff_theirs_prepare" tries kickoff_theirs_prepare, kickoff_theirs, kickoff; a ball
+    placement falls back on "stop"."""
+    parts = game_state.split("_")
+    keys = ["_".join(parts[:n]) for n in range(len(parts), 0, -1)]
+    keys = [k for k in keys if k in FORMATION_KEYS]
+    if game_state.startswith("placement"):
+        keys.append("stop")
+    return tuple(dict.fromkeys(keys))
 
 
 class GoalBook:
@@ -120,14 +135,17 @@ class GoalBook:
         formations: Mapping[str, Sequence[tuple[float, float]]],
         scenario_targets: Mapping[int, Goal] | None = None,
         keeper_id: int = 0,
+        ball_relative: Sequence[str] = (),
     ) -> None:
         self._formations = {k: tuple(v) for k, v in formations.items()}
+        self._relative = frozenset(ball_relative)
         self._scenario = dict(scenario_targets or {})
         self._keeper = keeper_id
         self._live: dict[int, Goal] = {}
         self.halted = False
 
     def apply(self, command: ControlCommand) -> None:
+        """Apply one live command. Only ``halt`` sets ``halted`` and only ``resume`` clears it."""
         if command.verb == "halt":
             self.halted = True
         elif command.verb == "resume":
@@ -135,36 +153,57 @@ class GoalBook:
         elif command.verb == "goto":
             keeper = command.robot == self._keeper if command.keeper is None else command.keeper
             self._live[command.robot] = Goal(command.x, command.y, command.theta, keeper)
-            self.halted = False
         elif command.verb == "release":
             self._live.pop(command.robot, None)
 
-    def goals(self, robot_ids: Sequence[int], referee_command: str | None) -> dict[int, Goal]:
-        """The goal of each robot in ``robot_ids``; robots absent from the result hold still."""
+    def goals(
+        self,
+        robot_ids: Sequence[int],
+        game_state: str,
+        *,
+        ball: tuple[float, float] | None = None,
+        keeper_id: int | None = None,
+    ) -> dict[int, Goal]:
+        """The goal of each robot in ``robot_ids``; robots absent from the result hold still.
+
+        The formation is the first of :func:`formation_keys` the config defines, else
+        ``default``. Its first spot goes to the keeper, the others to the other robots in id
+        order. In a ball-relative formation
+        (``goals.ball_relative``, and their finer keys) the spots are offsets from the ball and
+        go to the robots other than the keeper; the keeper takes its ``keeper`` spot (or its
+        ``default`` one)."""
         if self.halted:
             return {}
-        state = game_state_key(referee_command)
-        spots = self._formations.get(state) or self._formations.get("default") or ()
+        keeper = self._keeper if keeper_id is None else keeper_id
+        key = next((k for k in formation_keys(game_state) if k in self._formations), "default")
+        spots = self._formations.get(key, ())
+        ids = sorted(robot_ids)
+        placed: dict[int, tuple[float, float]] = {}
+        relative = any(key == r or key.startswith(f"{r}_") for r in self._relative)
+        if relative and ball is not None:
+            others = [rid for rid in ids if rid != keeper]
+            placed = {
+                rid: (ball[0] + dx, ball[1] + dy)
+                for rid, (dx, dy) in zip(others, spots, strict=False)
+            }
+            if keeper in ids:
+                own = self._formations.get("keeper")
+                fixed = own or self._formations.get("default", ())
+                index = 0 if own else ids.index(keeper)
+                if index < len(fixed):
+                    placed[keeper] = fixed[index]
+        else:  # the keeper takes the first spot, the others the rest in id order
+            order = ([keeper] if keeper in ids else []) + [rid for rid in ids if rid != keeper]
+            placed = dict(zip(order, spots, strict=False))
         out: dict[int, Goal] = {}
-        for i, rid in enumerate(sorted(robot_ids)):
-            keeper = rid == self._keeper
+        for rid in ids:
             if rid in self._live:
                 out[rid] = self._live[rid]
             elif rid in self._scenario:
                 out[rid] = self._scenario[rid]
-            elif i < len(spots):
-                out[rid] = Goal(spots[i][0], spots[i][1], None, keeper)
+            elif rid in placed:
+                out[rid] = Goal(placed[rid][0], placed[rid][1], None, rid == keeper)
         return out
 
     def live_goals(self) -> dict[int, Goal]:
         return dict(self._live)
-
-
-def clamp_to_field(goal: Goal, half_length: float, half_width: float, margin: float) -> Goal:
-    """The goal moved inside the playing area (less ``margin``), so a formation written for a
-    bigger field still sends robots somewhere they can be."""
-    x = min(max(goal.x, -half_length + margin), half_length - margin)
-    y = min(max(goal.y, -half_width + margin), half_width - margin)
-    if x == goal.x and y == goal.y:
-        return goal
-    return Goal(x, y, goal.theta, goal.keeper)

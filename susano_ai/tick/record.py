@@ -72,6 +72,10 @@ class TickRecord:
     stage_ns: Mapping[str, int] = field(default_factory=dict)
     counts: Mapping[str, int] = field(default_factory=dict)
     errors: tuple[str, ...] = ()
+    # The game state (docs/rules.md) and, per robot, the constraints in force ("" / empty in
+    # recordings made before the rules layer).
+    game_state: str = ""
+    constraints: Mapping[int, tuple[str, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,218 @@
+"""The rules as constraints (pure): the game state from referee packets, the constraints of each
+state, and goals moved to the nearest legal point."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from susano_ai.config import load_config
+from susano_ai.referee import decode_referee, encode_referee
+from susano_ai.settings import RulesSettings
+from susano_ai.tick.constraints import (
+    Constraints,
+    constraints_for,
+    excess_ranks,
+    field_box,
+    legal_goal,
+    violated,
+)
+from susano_ai.tick.game import STATES, GameState, GameTracker
+from susano_ai.world import BallState, WorldState
+
+CFG = load_config(["sim"])
+FIELD = CFG.geometry
+RULES = RulesSettings()
+RR = FIELD.robot_radius
+
+
+def _world(ball: tuple[float, float] | None, t_ns: int = 0) -> WorldState:
+    b = BallState(*ball) if ball is not None else None
+    return WorldState(t_ns, (), (), b, FIELD)
+
+
+def _referee(command: str, counter: int, t_ns: int, **kw: object) -> object:
+    state, reason = decode_referee(
+        encode_referee(command, command_counter=counter, packet_timestamp_us=t_ns // 1000, **kw),  # type: ignore[arg-type]
+        t_ns,
+    )
+    assert state is not None, reason
+    return state
+
+
+def _c(
+    state: str, robot: int = 3, *, kicker: bool = False, ball=(0.0, 0.0), **kw: object
+) -> Constraints:  # type: ignore[no-untyped-def]
+    game = GameState(state, keeper_id=0, **kw)  # type: ignore[arg-type]
+    return constraints_for(
+        game,
+        robot,
+        kicker=kicker,
+        excess_rank=None,
+        ball=ball,
+        field=FIELD,
+        rules=RULES,
+        stop_speed=1.4,
+    )
+
+
+# -- the game state ---------------------------------------------------------------------------
+
+
+def test_kickoff_then_normal_start_then_ball_in_play_after_it_moved_50_mm() -> None:
+    g = GameTracker("blue", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
+    s = g.update(_referee("PREPARE_KICKOFF_YELLOW", 1, 0), _world((0, 0)), "negative", 0)  # type: ignore[arg-type]
+    assert s.state == "kickoff_theirs_prepare"
+    s = g.update(_referee("NORMAL_START", 2, 10**8), _world((0, 0)), "negative", 10**8)  # type: ignore[arg-type]
+    assert s.state == "kickoff_theirs" and not s.ball_in_play
+    s = g.update(_referee("NORMAL_START", 2, 2 * 10**8), _world((30, 0)), "negative", 2 * 10**8)  # type: ignore[arg-type]
+    assert s.state == "kickoff_theirs"
+    s = g.update(_referee("NORMAL_START", 2, 3 * 10**8), _world((60, 0)), "negative", 3 * 10**8)  # type: ignore[arg-type]
+    assert s.state == "running" and s.ball_in_play
+
+
+def test_free_kick_in_play_after_the_division_timer() -> None:
+    for division, seconds in (("A", 5.0), ("B", 10.0)):
+        g = GameTracker(
+            "blue", 0, RulesSettings(division=division), referee_enabled=True, referee_timeout_s=99
+        )  # type: ignore[arg-type]
+        ref = _referee("DIRECT_FREE_YELLOW", 1, 0)
+        assert g.update(ref, _world((1000, 0)), "negative", 0).state == "free_kick_theirs"  # type: ignore[arg-type]
+        t = round((seconds - 0.1) * 1e9)
+        assert g.update(ref, _world((1000, 0)), "negative", t).state == "free_kick_theirs"  # type: ignore[arg-type]
+        t = round((seconds + 0.1) * 1e9)
+        assert g.update(ref, _world((1000, 0)), "negative", t).state == "running"  # type: ignore[arg-type]
+
+
+def test_the_referees_goalkeeper_and_our_colour() -> None:
+    g = GameTracker("yellow", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
+    ref = _referee("PREPARE_PENALTY_YELLOW", 1, 0, yellow_goalkeeper=4, blue_goalkeeper=2)
+    s = g.update(ref, _world((0, 0)), "negative", 0)  # type: ignore[arg-type]
+    assert s.state == "penalty_ours_prepare" and s.keeper_id == 4
+
+
+def test_a_silent_referee_is_stop() -> None:
+    g = GameTracker("blue", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
+    ref = _referee("FORCE_START", 1, 0)
+    assert g.update(ref, _world((0, 0)), "negative", 5 * 10**8).state == "running"  # type: ignore[arg-type]
+    s = g.update(ref, _world((0, 0)), "negative", 15 * 10**8)  # type: ignore[arg-type]
+    assert s.state == "stop" and s.referee_silent
+    assert g.update(None, None, "negative", 0).state == "stop"
+    off = GameTracker("blue", 0, RULES, referee_enabled=False, referee_timeout_s=1.0)
+    assert off.update(None, None, "negative", 0).state == "running"
+
+
+def test_designated_position_in_the_project_frame() -> None:
+    g = GameTracker("blue", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
+    ref = _referee("BALL_PLACEMENT_YELLOW", 1, 0, designated_position=(1000.0, -500.0))
+    assert g.update(ref, None, "positive", 0).designated == (-1000.0, 500.0)  # type: ignore[arg-type]
+    assert g.update(ref, None, "negative", 0).designated == (1000.0, -500.0)  # type: ignore[arg-type]
+
+
+# -- constraints per state ----------------------------------------------------------------------
+
+
+def test_stop_keeps_500_mm_plus_radius_and_margin_from_the_ball() -> None:
+    c = _c("stop", ball=(1000.0, 0.0))
+    assert c.speed_cap == 1.4 and "ball_500" in c.names
+    x, y = legal_goal((1100.0, 0.0), (-3000.0, 0.0), c, FIELD)  # type: ignore[misc]
+    assert math.hypot(x - 1000.0, y) >= 500.0 + RR + RULES.margin_mm
+
+
+def test_their_kickoff_own_half_outside_circle_ours_lets_the_kicker_in() -> None:
+    c = _c("kickoff_theirs_prepare")
+    x, y = legal_goal((300.0, 200.0), (-2000.0, 0.0), c, FIELD)  # type: ignore[misc]
+    assert x <= -RR and math.hypot(x, y) >= 500.0 + RR
+    k = _c("kickoff_ours_prepare", kicker=True)
+    x, y = legal_goal((-250.0, 0.0), (-2000.0, 0.0), k, FIELD)  # type: ignore[misc]
+    assert math.hypot(x, y) < 500.0  # inside the circle, but not touching the ball
+    assert math.hypot(x, y) >= RR + FIELD.ball_radius
+
+
+def test_their_penalty_keeper_on_the_line_others_behind_the_ball() -> None:
+    ball = (2000.0, 0.0)
+    keeper = _c("penalty_theirs_prepare", robot=0, ball=ball)
+    x, y = legal_goal((-4000.0, 300.0), (-4000.0, 300.0), keeper, FIELD)  # type: ignore[misc]
+    assert abs(x + FIELD.half_length) <= RR and abs(y) <= FIELD.goal_width / 2.0
+    other = _c("penalty_theirs_prepare", robot=3, ball=ball)
+    x, _ = legal_goal((0.0, 0.0), (0.0, 0.0), other, FIELD)  # type: ignore[misc]
+    assert x >= ball[0] + 1000.0 + RR
+
+
+def test_their_placement_keeps_robots_off_the_segment_and_inside_ones_leave() -> None:
+    c = _c("placement_theirs", ball=(0.0, 0.0), designated=(3000.0, 0.0))
+    x, y = legal_goal((1500.0, 100.0), (1500.0, 100.0), c, FIELD)  # type: ignore[misc]
+    assert abs(y) >= 500.0 + RR and abs(x - 1500.0) < 1.0  # the shortest way out: sideways
+
+
+def test_own_defense_area_only_for_the_keeper() -> None:
+    inside = (-FIELD.half_length + 300.0, 0.0)
+    assert legal_goal(inside, (0.0, 0.0), _c("running", robot=0), FIELD) == inside
+    x, y = legal_goal(inside, (0.0, 0.0), _c("running", robot=3), FIELD)  # type: ignore[misc]
+    a = FIELD.own_penalty_area()
+    assert not a.contains(x, y, RR)
+
+
+def test_excess_robots_highest_ids_first_never_the_keeper() -> None:
+    assert excess_ranks([0, 1, 2, 3, 4], 0, 3, "highest_ids") == {4: 0, 3: 1}
+    assert excess_ranks([0, 1, 2, 3, 4], 0, 3, "lowest_ids") == {1: 0, 2: 1}
+    assert excess_ranks([0, 1, 2], 0, None, "highest_ids") == {}
+    game = GameState("running", max_allowed_bots=3)
+    c = constraints_for(
+        game, 4, kicker=False, excess_rank=0, ball=None, field=FIELD, rules=RULES, stop_speed=1.4
+    )
+    x, y = legal_goal((0.0, 0.0), (0.0, 0.0), c, FIELD)  # type: ignore[misc]
+    assert abs(y) > FIELD.half_width + RR and abs(x) <= 1000.0
+
+
+def test_halt_stops() -> None:
+    assert _c("halt").stop
+
+
+# -- the invariant --------------------------------------------------------------------------------
+
+coord = st.floats(-7000.0, 7000.0, allow_nan=False)
+point = st.tuples(coord, coord)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    state=st.sampled_from(STATES),
+    goal=point,
+    robot=point,
+    ball=st.one_of(st.none(), st.tuples(st.floats(-5500, 5500), st.floats(-4000, 4000))),
+    designated=st.tuples(st.floats(-5500, 5500), st.floats(-4000, 4000)),
+    robot_id=st.integers(0, 5),
+    kicker=st.booleans(),
+    in_play=st.booleans(),
+)
+def test_a_moved_goal_satisfies_every_active_constraint(
+    state: str,
+    goal: tuple[float, float],
+    robot: tuple[float, float],
+    ball: tuple[float, float] | None,
+    designated: tuple[float, float],
+    robot_id: int,
+    kicker: bool,
+    in_play: bool,
+) -> None:
+    game = GameState(state, ball_in_play=in_play, keeper_id=0, designated=designated)
+    c = constraints_for(
+        game,
+        robot_id,
+        kicker=kicker,
+        excess_rank=None,
+        ball=ball,
+        field=FIELD,
+        rules=RULES,
+        stop_speed=1.4,
+    )
+    out = legal_goal(goal, robot, c, FIELD)
+    assert out == legal_goal(goal, robot, c, FIELD)  # deterministic
+    if c.stop:
+        return
+    if out is None:
+        return  # no legal point: the tick stops the robot
+    assert violated(*out, c, field_box(FIELD, c.field_inset)) == [], (state, out)
