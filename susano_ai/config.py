@@ -12,6 +12,7 @@ Each section is a frozen dataclass in ``susano_ai.settings``; a field's range is
 from __future__ import annotations
 
 import dataclasses
+import ipaddress
 import math
 import os
 import tomllib
@@ -34,6 +35,7 @@ from .settings import (
     RecordingSettings,
     RefereeSettings,
     RobotSettings,
+    RulesSettings,
     SafetySettings,
     SimSettings,
     TeamSettings,
@@ -41,6 +43,7 @@ from .settings import (
     TrackerSettings,
     VisionSettings,
 )
+from .tick.goals import FORMATION_KEYS
 
 
 def _shipped_folder(package: str) -> Path:
@@ -75,6 +78,7 @@ class Config:
     radio: RadioSettings
     tick: TickSettings
     safety: SafetySettings
+    rules: RulesSettings
     goals: GoalSettings
     control: ControlSettings
     recording: RecordingSettings
@@ -127,7 +131,9 @@ def load_config(
     built = _build_sections(merged, origin)
     field_settings: FieldSettings = built["field"]
     geometry = load_field_profile(field_settings.profile, origin.get("field.profile", "defaults"))
-    return Config(**built, geometry=geometry, sources=tuple(str(p) for p in files))
+    cfg = Config(**built, geometry=geometry, sources=tuple(str(p) for p in files))
+    validate(cfg, origin)
+    return cfg
 
 
 def config_from_dict(data: Mapping[str, Any], source: str = "recording") -> Config:
@@ -212,14 +218,23 @@ def _read_profile(path: Path) -> dict[str, Any]:
 
 def _read_toml(path: Path) -> dict[str, Any]:
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such config file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line});"
+            " TOML files are UTF-8"
+        ) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
 
 
 def _merge(
@@ -401,6 +416,65 @@ def _check_range(f: dataclasses.Field[Any], value: Any, key: str, where: str) ->
 def _show(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+# ---------------------------------------------------------------------------------------------
+# Checks across keys (after the types and ranges), each naming the key and its file
+
+
+def validate(cfg: Config, origin: Mapping[str, str]) -> None:
+    """What no single field can check: addresses (the syntax; that the interface is this
+    machine's is checked at start, :mod:`susano_ai.service.preflight`), duplicate robot ids, the
+    formations' keys and spots. Raises :class:`ConfigError` naming the key and its file."""
+
+    def where(key: str) -> str:
+        return origin.get(key, "defaults")
+
+    for section in ("vision", "referee"):
+        settings = getattr(cfg, section)
+        _check_group(f"{section}.group", settings.group, where(f"{section}.group"))
+        key = f"{section}.interface"
+        _check_address(key, settings.interface, where(key))
+    _check_no_duplicates("team.robot_ids", cfg.team.robot_ids, where("team.robot_ids"))
+    for state, spots in cfg.goals.formations.items():
+        key = f"goals.formations.{state}"
+        if state not in FORMATION_KEYS:
+            raise ConfigError(
+                f"{where(key)}: unknown key '{key}' (known: {', '.join(FORMATION_KEYS)})"
+            )
+        _check_no_duplicates(key, spots, where(key), "spot", "two robots would share it")
+
+
+def _check_group(key: str, value: str, where: str) -> None:
+    _check_address(key, value, where)
+    if not ipaddress.IPv4Address(value).is_multicast:
+        raise ConfigError(
+            f"{where}: {key}: '{value}' is not a multicast group (224.0.0.0 to 239.255.255.255)"
+        )
+
+
+def _check_address(key: str, value: str, where: str) -> None:
+    try:
+        ipaddress.IPv4Address(value)
+    except ValueError:
+        raise ConfigError(
+            f"{where}: {key}: '{value}' is not an IPv4 address (four numbers 0-255: a.b.c.d)"
+        ) from None
+
+
+def _check_no_duplicates(
+    key: str, values: Sequence[Any], where: str, what: str = "robot id", why: str = ""
+) -> None:
+    seen: set[Any] = set()
+    for i, value in enumerate(values):
+        if value in seen:
+            first = list(values).index(value)
+            shown = list(value) if isinstance(value, tuple) else value
+            because = f": {why}" if why else ""
+            raise ConfigError(
+                f"{where}: {key}: {what} {shown} is given twice (at {first} and {i}){because}"
+            )
+        seen.add(value)
 
 
 def with_overrides(cfg: Config, overrides: Sequence[str], source: str = "stored config") -> Config:

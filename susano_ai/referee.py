@@ -3,9 +3,25 @@
 The state stays in SSL-Vision's frame and colours (the designated position is in vision mm);
 whoever applies the rules normalises it with the team settings. Rejections (counted by
 :class:`RefereeDecoder`): ``undecodable``, ``missing_required``, ``non_finite`` (designated
-position), ``outside_field`` (designated position beyond 50 m), ``time_went_back`` (a packet older
-than the last accepted one; after ``time_reset_packets`` in a row the controller is taken to have
-restarted).
+position), ``outside_field`` (designated position beyond 50 m), and the checks against the last
+accepted packet, which a damaged (bit-flipped) or spoofed packet fails:
+
+- ``implausible_time``: ``packet_timestamp`` far from the controller's clock (estimated from the
+  least delayed recent packet, :mod:`susano_ai.sourceclock`): ahead by more than
+  ``clock_tolerance_ns`` or delayed by more than ``max_delay_ns``;
+- ``time_went_back``: a ``packet_timestamp`` not newer than the last accepted one;
+- ``inconsistent_command``: the command or its timestamp changed while the command counter did
+  not, or the counter rose without a command timestamp after the last one and not after the
+  packet's own timestamp;
+- ``counter_jump``: the command counter went back or rose by more than ``max_counter_jump``.
+
+A restarted controller (counter reset, clock reset) or a counter jump after lost packets is
+accepted after ``time_reset_packets`` rejected packets that agree: in a row with times increasing
+on one new clock, or (since the last accepted packet) with the same counter, command and command
+timestamp. A command with the counter and command timestamp of the last accepted one is taken as
+soon as more packets carried it than carried the accepted one: the packet that brought a new
+command had its command damaged (no counter check sees that; the majority corrects it within a
+packet or two). ``resyncs`` counts these.
 """
 
 from __future__ import annotations
@@ -17,6 +33,8 @@ from dataclasses import dataclass
 from google.protobuf.message import DecodeError
 
 from .proto import ssl_gc_referee_message_pb2 as ref_pb
+from .sourceclock import OK, ClockLimits, SourceClock
+from .units import ms_to_ns
 
 MAX_POSITION_MM = 50000.0
 MAX_ROBOT_ID = 15
@@ -118,30 +136,104 @@ def decode_referee(data: bytes, t_recv_ns: int) -> tuple[RefereeState | None, st
     return state, None
 
 
-class RefereeDecoder:
-    """:func:`decode_referee` plus rejection counts and the time-went-back check."""
+@dataclass(frozen=True, slots=True)
+class RefereeLimits:
+    """What the decoder accepts from one packet to the next (from RefereeSettings; ns)."""
 
-    def __init__(self, time_reset_packets: int = 10) -> None:
+    time_reset_packets: int = 5
+    clock_tolerance_ns: int = ms_to_ns(20.0)
+    max_delay_ns: int = ms_to_ns(1000.0)
+    max_counter_jump: int = 10
+
+
+_PENDING_KEYS = 16  # distinct rejected commands remembered between two accepted packets
+
+
+def _command_key(state: RefereeState) -> tuple[int, str, int]:
+    return (state.command_counter, state.command, state.command_timestamp_us)
+
+
+class RefereeDecoder:
+    """:func:`decode_referee` plus rejection counts and the checks against the last packet."""
+
+    def __init__(self, limits: RefereeLimits | None = None) -> None:
+        self.limits = limits or RefereeLimits()
         self.rejections: Counter[str] = Counter()
         self.accepted = 0
+        self.resyncs = 0
         self.last: RefereeState | None = None
-        self._reset_after = time_reset_packets
-        self._went_back = 0
+        self._confirmed = 0  # accepted packets in a row that carried the last command
+        self.clock = SourceClock(
+            ClockLimits(
+                early_ns=self.limits.clock_tolerance_ns,
+                late_ns=self.limits.max_delay_ns,
+                reset_count=self.limits.time_reset_packets,
+            )
+        )
+        # Rejected packets since the last accepted one, by (counter, command, command time).
+        self._pending: dict[tuple[int, str, int], int] = {}
 
     def decode(self, data: bytes, t_recv_ns: int) -> RefereeState | None:
         state, reason = decode_referee(data, t_recv_ns)
         if state is None:
             self.rejections[reason or "undecodable"] += 1
             return None
+        t_src = state.packet_timestamp_us * 1000
+        verdict = self.clock.check(t_src, t_recv_ns)
+        if verdict != OK:
+            if self.clock.suspect(t_src, t_recv_ns):  # a new clock: the controller restarted
+                return self._take(state, resync=True)
+            self.rejections[verdict] += 1
+            return None
+        problem = None if self.last is None else self._command_problem(self.last, state)
+        if problem is None:
+            self.clock.accept(t_src, t_recv_ns)
+            return self._take(state)
+        key = _command_key(state)
+        seen = self._pending.pop(key, 0) + 1
+        self._pending[key] = seen
+        if len(self._pending) > _PENDING_KEYS:
+            del self._pending[next(iter(self._pending))]
+        if seen >= self.limits.time_reset_packets or self._outvotes(state, seen):
+            self.clock.accept(t_src, t_recv_ns)  # the controller's new state
+            return self._take(state, resync=True)
+        self.rejections[problem] += 1
+        return None
+
+    def _outvotes(self, state: RefereeState, seen: int) -> bool:
+        """The command instance (counter, command timestamp) of the last accepted packet with
+        another command, in more packets than carried the accepted one: that one was damaged."""
         last = self.last
-        if last is not None and state.packet_timestamp_us < last.packet_timestamp_us:
-            self._went_back += 1
-            if self._went_back < self._reset_after:
-                self.rejections["time_went_back"] += 1
-                return None
-        self._went_back = 0
+        return (
+            last is not None
+            and state.command_counter == last.command_counter
+            and state.command_timestamp_us == last.command_timestamp_us
+            and seen > self._confirmed
+        )
+
+    def _command_problem(self, last: RefereeState, state: RefereeState) -> str | None:
+        """Why ``state`` cannot follow ``last`` (a rejection reason), or None."""
+        rise = state.command_counter - last.command_counter
+        if rise == 0:
+            same = (state.command, state.command_timestamp_us) == (
+                last.command,
+                last.command_timestamp_us,
+            )
+            return None if same else "inconsistent_command"
+        if rise < 0 or rise > self.limits.max_counter_jump:
+            return "counter_jump"
+        if not last.command_timestamp_us < state.command_timestamp_us <= state.packet_timestamp_us:
+            return "inconsistent_command"  # a new command is issued after the last, before sent
+        return None
+
+    def _take(self, state: RefereeState, *, resync: bool = False) -> RefereeState:
+        last = self.last
+        same = last is not None and _command_key(last) == _command_key(state)
+        self._confirmed = self._confirmed + 1 if same and not resync else 1
+        self._pending.clear()
         self.last = state
         self.accepted += 1
+        self.resyncs += resync
         return state
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .config import Config, config_from_dict
+from .datagram import Datagram
 from .logfile import LogReader
 from .recording.reader import RecordingReader, read_config
 from .recording.records import proto_to_tick, tick_to_proto
@@ -92,7 +93,7 @@ def replay_recording(
     reader = RecordingReader(path)
     topics = [TOPIC_TICK, TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL]
     ticks: list[TickRecord] = []
-    raw: list[tuple[int, int, str, bytes]] = []  # (time, order, topic, data)
+    raw: list[tuple[int, int, str, bytes, str]] = []  # (time, order, topic, data, source)
     recorded_decisions: list[list[bytes]] = []
     for order, m in enumerate(reader.messages(topics)):
         if m.message is None:
@@ -101,7 +102,8 @@ def replay_recording(
             ticks.append(proto_to_tick(m.message))
             recorded_decisions.append([d.SerializeToString() for d in m.message.decisions])
         else:
-            raw.append((m.message.t_recv_ns, order, m.topic, bytes(m.message.data)))
+            msg = m.message
+            raw.append((msg.t_recv_ns, order, m.topic, bytes(msg.data), msg.source))
     raw.sort()
     result = ReplayResult(complete_file=reader.report.complete, source_error=reader.report.error)
     core = TickCore(cfg)
@@ -134,18 +136,20 @@ def _reports(link: LinkStatus) -> Callable[[TickOutput], LinkStatus]:
 
 
 def _inputs_until(
-    raw: Sequence[tuple[int, int, str, bytes]], cursor: int, t_ns: int
+    raw: Sequence[tuple[int, int, str, bytes, str]], cursor: int, t_ns: int
 ) -> tuple[TickInputs, int]:
-    vision: list[tuple[int, bytes]] = []
-    referee: list[tuple[int, bytes]] = []
+    """The inputs of the tick at ``t_ns``: each datagram with its recorded source as the sender
+    (a recording made before senders were recorded says ``vision`` or ``referee``)."""
+    vision: list[Datagram] = []
+    referee: list[Datagram] = []
     control: list[ControlCommand] = []
     while cursor < len(raw) and raw[cursor][0] <= t_ns:
-        t, _, topic, data = raw[cursor]
+        t, _, topic, data, source = raw[cursor]
         cursor += 1
         if topic == TOPIC_VISION:
-            vision.append((t, data))
+            vision.append(Datagram(t, data, source))
         elif topic == TOPIC_REFEREE:
-            referee.append((t, data))
+            referee.append(Datagram(t, data, source))
         else:
             try:
                 control.append(parse_control(json.loads(data)))
@@ -179,8 +183,8 @@ def replay_league_log(
     core = TickCore(cfg)
     result = ReplayResult(compared=False)
     packets = 0
-    pending_v: list[tuple[int, bytes]] = []
-    pending_r: list[tuple[int, bytes]] = []
+    pending_v: list[Datagram] = []
+    pending_r: list[Datagram] = []
     next_tick: int | None = None
     index = 0
     for t_ns, kind, data in _log_inputs(reader):
@@ -202,7 +206,8 @@ def replay_league_log(
             result.ticks += 1
             index += 1
             next_tick += period
-        (pending_v if kind == LOG_VISION else pending_r).append((t_ns, data))
+        # A league log does not say who sent a packet: the sender is left empty.
+        (pending_v if kind == LOG_VISION else pending_r).append(Datagram(t_ns, data, ""))
         packets += 1
     result.complete_file = not reader.problem
     result.source_error = reader.problem or ""

@@ -7,6 +7,7 @@ Robot hardware limits (``[robot]``) are kept apart from planner limits (``[plann
 
 from __future__ import annotations
 
+import ipaddress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -54,6 +55,15 @@ class FieldSettings:
     pin: bool = False
 
 
+def _check_ipv4(key: str, addresses: tuple[str, ...]) -> None:
+    """Each of ``addresses`` a dotted IPv4 address (the loader names the section)."""
+    for i, address in enumerate(addresses):
+        try:
+            ipaddress.IPv4Address(address)
+        except ValueError:
+            raise ValueError(f"{key}[{i}]: '{address}' is not an IPv4 address") from None
+
+
 @dataclass(frozen=True)
 class VisionSettings:
     # SSL-Vision multicast group and port (224.5.23.2:10006; grSim sends on 10020).
@@ -65,8 +75,30 @@ class VisionSettings:
     queue_size: int = rng(256, 1, 65536)
     # Positions further than this outside the field plus boundary are rejected (mm).
     outside_margin_mm: float = rng(500.0, 0.0, 10000.0)
-    # A camera whose frames go back in time this many times in a row has restarted (accept it).
-    time_reset_frames: int = rng(30, 1, 100000)
+    # A camera whose capture times stop fitting its clock (implausible_time, time_went_back) for
+    # this many frames in a row, increasing and agreeing on a new clock, has restarted: follow it.
+    time_reset_frames: int = rng(5, 1, 100000)
+    # A capture time further ahead of its camera's clock (estimated from the least delayed recent
+    # frame) is implausible: dropped, counted, the clock unmoved; also how closely a restarted
+    # camera's frames must agree on their new clock (ms).
+    clock_tolerance_ms: float = rng(20.0, 0.1, 10000.0)
+    # A frame delayed more than this beyond its camera's least delay is implausible (ms).
+    max_delay_ms: float = rng(1000.0, 1.0, 60000.0)
+    # Frames are stamped with their receive time, but a frame delayed more than this beyond its
+    # camera's least delay (a backlog after a stall) with its capture time on the camera's clock
+    # plus this, so a backlog keeps its spacing (ms). The shipped recordings' receive jitter is
+    # up to 8.2 ms; 0 stamps every frame at its capture time on the camera's clock.
+    delay_jitter_ms: float = rng(10.0, 0.0, 1000.0)
+    # A geometry packet is used only when its field length, width, goal width and penalty area
+    # are each within this fraction of the configured field profile's (the rules let a venue
+    # deviate by 10 %); another is counted (geometry_mismatch) and ignored.
+    geometry_tolerance: float = rng(0.1, 0.0, 1.0)
+    # Sender IPv4 addresses accepted (e.g. ["192.168.1.10"]); empty accepts any. A datagram from
+    # another sender is dropped and counted (vision.rejected_sender in the tick record).
+    sources: tuple[str, ...] = rng(())
+
+    def __post_init__(self) -> None:
+        _check_ipv4("sources", self.sources)
 
 
 @dataclass(frozen=True)
@@ -76,8 +108,25 @@ class RefereeSettings:
     group: str = "224.5.23.1"
     port: int = rng(10003, 1, 65535)
     interface: str = "0.0.0.0"
-    # A controller whose packets go back in time this many times in a row has restarted.
-    time_reset_packets: int = rng(10, 1, 100000)
+    # This many rejected packets in a row that agree (times increasing on one clock, or the same
+    # counter, command and command timestamp) are the controller's new state: a restart, or a
+    # counter jump after lost packets. Accept it.
+    time_reset_packets: int = rng(5, 1, 100000)
+    # A packet_timestamp further ahead of the controller's clock (estimated from the least
+    # delayed recent packet) is implausible: dropped and counted (ms).
+    clock_tolerance_ms: float = rng(20.0, 0.1, 10000.0)
+    # A packet delayed more than this beyond the controller's least delay is implausible (ms).
+    max_delay_ms: float = rng(1000.0, 1.0, 60000.0)
+    # The command counter may rise by at most this much from one accepted packet to the next.
+    max_counter_jump: int = rng(10, 1, 1000000)
+    # With the referee enabled and no packet for this long, every robot behaves as in STOP (s).
+    timeout_s: float = rng(1.0, 0.05, 60.0)
+    # Sender IPv4 addresses accepted (the game controller's host); empty accepts any. A datagram
+    # from another sender is dropped and counted (referee.rejected_sender in the tick record).
+    sources: tuple[str, ...] = rng(())
+
+    def __post_init__(self) -> None:
+        _check_ipv4("sources", self.sources)
 
 
 @dataclass(frozen=True)
@@ -243,8 +292,14 @@ class RadioSettings:
     # Ask the module for a TX status frame (0x89) per transmit (frame id != 0), counted as
     # tx_ok / tx_no_ack / tx_cca_failure / tx_other in the link status.
     tx_status: bool = True
+    # With tx_status on: frames sent and no TX status at all for this long means the module stopped
+    # answering; the link is failing, closes the port and reopens it with the AT identity check (s).
+    tx_status_timeout_s: float = rng(0.5, 0.05, 60.0)
     # How long the AT identity queries at open may take before the port is given up (s).
     at_timeout_s: float = rng(0.5, 0.01, 10.0)
+    # Simulator links (sim, grsim): every send failing (ICMP errors: nobody listens) for this long
+    # makes the link failing; its socket is recreated until a send goes through again (s).
+    sim_fail_timeout_s: float = rng(0.5, 0.05, 60.0)
     # Simulator links: the kick angle of a chip (degrees) and the dribbler speed at 1.0 (rpm).
     chip_angle_deg: float = rng(45.0, 0.0, 90.0)
     dribbler_max_rpm: float = rng(1000.0, 0.0, 100000.0)
@@ -268,6 +323,8 @@ class TickSettings:
 class SafetySettings:
     # No vision frame for this long: every robot is commanded to stop (ms).
     vision_stale_ms: float = rng(100.0, 1.0, 10000.0)
+    # An own robot no camera has seen for this long is commanded to stop; the others go on (ms).
+    robot_stale_ms: float = rng(100.0, 1.0, 10000.0)
     # Stop frames sent on shutdown (SIGINT / SIGTERM).
     stop_ticks_on_exit: int = rng(10, 1, 1000)
     # Speed cap during STOP and similar commands (m/s); the rules say under 1.5.
@@ -283,15 +340,29 @@ class GoalSettings:
     source: Literal["formation", "scenario", "idle"] = "formation"
     # A scenario file (same format as the benchmark's) when source = "scenario".
     scenario: str = ""
-    # Per game state (halt, stop, running, ...) a list of [x, y] positions, own frame, mm.
+    # Per game state (docs/rules.md: halt, stop, kickoff, kickoff_theirs_prepare, free_kick,
+    # penalty_ours, placement, keeper, default, ...) a list of [x, y] positions, own frame, mm.
     formations: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
+    # Formations whose spots are offsets from the ball (mm), for the robots other than the
+    # keeper; the rules then move them to legal places.
+    ball_relative: tuple[str, ...] = ("stop", "free_kick", "penalty")
 
 
 @dataclass(frozen=True)
 class ControlSettings:
-    # Unix socket for live commands (goto, halt); empty means $XDG_RUNTIME_DIR or /tmp.
+    # Unix socket for live commands (goto, halt); empty means $XDG_RUNTIME_DIR/susano-ai-UID.sock
+    # or /tmp/susano-ai-UID/susano-ai.sock. Its directory must be the user's and not writable by
+    # others (the default /tmp one is created with mode 0700), else the daemon and client refuse.
     socket: str = ""
+    # Serve the control socket at all.
     enabled: bool = True
+    # Connections held at once; at the limit a new one takes the place of the longest idle one.
+    max_connections: int = rng(16, 1, 256)
+    # A connection that sends no complete request for this long is answered and closed (s).
+    idle_timeout_s: float = rng(10.0, 0.05, 3600.0)
+    # The longest request line accepted (bytes, newline excluded); a longer one is answered and
+    # its connection closed.
+    max_line_bytes: int = rng(4096, 256, 65536)
 
 
 @dataclass(frozen=True)
@@ -299,10 +370,18 @@ class RecordingSettings:
     # Record every tick to MCAP files under dir (docs/recording.md).
     enabled: bool = True
     dir: Path = Path("recordings")
-    # A chunk is closed and flushed at least this often (s).
+    # A chunk is closed and flushed at least this often (s); a write that failed (a full disk) is
+    # tried again this often.
     flush_s: float = rng(1.0, 0.05, 60.0)
-    queue_size: int = rng(1024, 8, 1000000)
+    # Items (tick records and datagrams) waiting for the writer thread; a full queue drops the
+    # new item and counts it (record_dropped in every tick record).
+    queue_size: int = rng(4096, 8, 1000000)
+    # Datagrams may fill only this share of the queue: under a flood they are dropped (counted)
+    # first and the rest is kept for the tick records (1: nothing kept for them).
+    datagram_share: float = rng(0.75, 0.05, 1.0)
+    # Pictures for Foxglove's 3D panel on /scene per second (0: none).
     scene_hz: float = rng(15.0, 0.0, 60.0)
+    # Chunk compression.
     compression: Literal["zstd", "lz4", "none"] = "zstd"
 
 
@@ -355,9 +434,51 @@ class SimSettings:
     # that moves an own robot (so every run meets them at the same place, however long the team
     # AI took to start); start, when the simulator starts.
     opponents_start: Literal["first_command", "start"] = "first_command"
-    # Ball: rolling deceleration (m/s^2) and restitution of its bounces off robots and walls.
+    # Ball: deceleration while it rolls (m/s^2), after the sliding phase.
     ball_decel: float = rng(0.35, 0.0, 50.0)
+    # Ball: deceleration while it slides (m/s^2): a kicked ball slides until the friction has
+    # spun it up to rolling, at ball_roll_switch times the kick speed.
+    ball_slide_decel: float = rng(3.0, 0.0, 50.0)
+    # Ball: the share of its sliding speed a ball keeps when it starts rolling (5/7 for a solid
+    # sphere; SSL_BallModelStraightTwoPhase's k_switch).
+    ball_roll_switch: float = rng(0.714, 0.05, 0.95)
+    # Ball: restitution of its bounces off robot bodies, goal frames and the boundary walls.
     ball_restitution: float = rng(0.5, 0.0, 1.0)
+    # Ball: restitution of its bounces off a robot's mouth (the flat front) with the dribbler off.
+    ball_mouth_restitution: float = rng(0.25, 0.0, 1.0)
+    # Ball: restitution off a mouth whose dribbler turns (the bar damps the bounce).
+    ball_dribbler_restitution: float = rng(0.05, 0.0, 1.0)
+    # Chip: the share of the horizontal speed a landing ball keeps at its first hop and at the
+    # later hops, and of its vertical speed at every hop (SSL_BallModelChipFixedLoss).
+    chip_damping_xy_first: float = rng(0.75, 0.0, 1.0)
+    chip_damping_xy: float = rng(0.95, 0.0, 1.0)
+    chip_damping_z: float = rng(0.6, 0.0, 1.0)
+    # Chip: launch angle above the ground (degrees) of a chip sent in the radio payload (the
+    # simulation protocol's RobotCommand brings its own kick_angle).
+    chip_angle_deg: float = rng(45.0, 1.0, 89.0)
+    # Robots: width of the flat mouth at the front, as the angle (degrees) of the chord of the
+    # 90 mm circle where the kicker and the dribbler bar sit (0: a round robot).
+    mouth_angle_deg: float = rng(55.0, 0.0, 120.0)
+    # Robots: height (mm); a chipped ball whose bottom is above it flies over.
+    robot_height_mm: float = rng(150.0, 10.0, 500.0)
+    # Kicker: the share of the robot's own velocity a kicked ball takes on top of the kick speed.
+    kick_velocity_share: float = rng(0.25, 0.0, 1.0)
+    # Kicker: time to recharge after a kick before it can kick again (s).
+    kicker_recharge_s: float = rng(0.5, 0.0, 10.0)
+    # Dribbler: the held ball comes loose when the robot accelerates away from it (backward or
+    # sideways, m/s^2) faster than this.
+    dribbler_max_accel: float = rng(4.0, 0.0, 100.0)
+    # Dribbler: the held ball comes loose when the robot turns faster than this (rad/s).
+    dribbler_max_turn: float = rng(4.0, 0.0, 100.0)
+    # Goals: height of the goal walls (mm); a ball entirely below it that is entirely over the
+    # goal line between the posts is a goal.
+    goal_height_mm: float = rng(160.0, 10.0, 1000.0)
+    # Goals: thickness of the goal's side and back walls (mm).
+    goal_wall_mm: float = rng(20.0, 1.0, 200.0)
+    # Cameras: height above the centre of its share of the field (mm); a ball in the air is
+    # reported where the camera's ray through it meets the plane of a lying ball, as SSL-Vision
+    # reports it.
+    camera_height_mm: float = rng(4000.0, 500.0, 20000.0)
     # Ground-truth poses written to the --truth file at this rate (Hz; 0: contacts only).
     truth_hz: float = rng(50.0, 0.0, 1000.0)
 
@@ -368,6 +489,22 @@ class LogSettings:
     level: Literal["debug", "info", "warning", "error"] = "info"
     # auto: readable console output on a terminal, JSON lines otherwise.
     format: Literal["auto", "json", "console"] = "auto"
+
+
+@dataclass(frozen=True)
+class RulesSettings:
+    """The rules layer (docs/rules.md): what the game state forbids, as constraints per robot."""
+
+    # The league division, for the timers that differ (free kick in play after 5 s in A, 10 s in B).
+    division: Literal["A", "B"] = "A"
+    # Added to every distance the rules ask for (from the ball, the segment of a placement, the
+    # defense areas, the centre circle), so that tracking noise never makes a robot too close (mm).
+    margin_mm: float = rng(50.0, 0.0, 500.0)
+    # After a kick-off, free kick or penalty the ball is in play once it moved this far (mm).
+    ball_moved_mm: float = rng(50.0, 1.0, 1000.0)
+    # Robots above the referee's max_allowed_bots leave the field at the halfway line: which
+    # ones. highest_ids: the highest ids first; lowest_ids: the lowest first (never the keeper).
+    excess_robots: Literal["highest_ids", "lowest_ids"] = "highest_ids"
 
 
 __all__ = [
@@ -381,6 +518,7 @@ __all__ = [
     "RecordingSettings",
     "RefereeSettings",
     "RobotSettings",
+    "RulesSettings",
     "SafetySettings",
     "SimSettings",
     "TeamSettings",

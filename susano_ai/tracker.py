@@ -7,9 +7,11 @@ Kalman filter, run as independent 2-state (position, velocity) filters per axis 
 measurement noise and several times faster than numpy for 2x2 matrices. Process noise is a
 piecewise-constant white acceleration (``robot_accel_noise``, ``ball_accel_noise``).
 
-Measurements are stamped with the frame's receive time on the injected clock (``t_recv_ns``), so
-the tracker is correct on the one clock the tick uses; capture times from different cameras are
-not mixed in. Gating: a detection further than ``merge_distance_mm`` + speed x time from a robot's
+Measurements are stamped with the frame's ``stamp_ns``, on the injected clock the tick uses: the
+receive time, or for a frame that arrived late (a backlog after a stall) its capture time on its
+camera's estimated clock (the decoder sets it, see susano_ai/sourceclock.py), so a backlog keeps
+its true spacing; the cameras' own clocks are never mixed. ``last_seen_ns`` is such a stamp.
+Gating: a detection further than ``merge_distance_mm`` + speed x time from a robot's
 prediction is an outlier (a ghost); ``outlier_resets`` outliers in a row restart the filter at
 the new place (a robot that was moved by hand). The ball takes, per camera frame, the detection
 nearest to its prediction. Anything unseen for ``forget_s`` is dropped.
@@ -134,7 +136,7 @@ class Tracker:
         self.field = geometry.field if isinstance(geometry, GeometryFrame) else geometry
 
     def update(self, frame: CameraFrame) -> None:
-        t = frame.t_recv_ns
+        t = frame.stamp_ns
         self._forget(t)
         for color, robots in (("yellow", frame.yellow), ("blue", frame.blue)):
             for robot in robots:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,7 @@ from susano_ai.config import (
     load_config,
     profile_names,
 )
+from susano_ai.tick.goals import FORMATION_KEYS
 
 SIM = CONFIG_DIR / "sim.toml"
 
@@ -134,3 +136,65 @@ def test_profile_paths_are_relative_to_the_current_folder(
     message = str(info.value)
     assert message.startswith(f"config/sim.toml: no such config file in {tmp_path}")
     assert "named without folder or .toml: default, match, sim" in message
+
+
+def test_a_file_that_is_not_utf8_is_one_line(tmp_path: Path) -> None:
+    bad = tmp_path / "latin.toml"
+    bad.write_bytes(b'[team]\ncolor = "blue"\n# caf\xe9\n')
+    with pytest.raises(ConfigError) as info:
+        load_config([SIM, bad])
+    assert str(info.value) == f"{bad}: not UTF-8 text (byte 0xe9 on line 3); TOML files are UTF-8"
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("vision.interface=eth0", "vision.interface: 'eth0' is not an IPv4 address"),
+        ('vision.interface="127.1"', "vision.interface: '127.1' is not an IPv4 address"),
+        ('referee.interface="1.2.3.256"', "referee.interface: '1.2.3.256' is not an IPv4"),
+        ('vision.group="224.5.23"', "vision.group: '224.5.23' is not an IPv4 address"),
+        ('vision.group="127.0.0.1"', "vision.group: '127.0.0.1' is not a multicast group"),
+        ('referee.group="240.0.0.1"', "referee.group: '240.0.0.1' is not a multicast group"),
+        ("team.robot_ids=[3,4,3]", "team.robot_ids: robot id 3 is given twice (at 0 and 2)"),
+        ("goals.formations.Stop=[[0,0]]", "unknown key 'goals.formations.Stop' (known: default,"),
+        (
+            "goals.formations.halt=[[1,2],[3,4],[1,2]]",
+            "goals.formations.halt: spot [1.0, 2.0] is given twice (at 0 and 2)",
+        ),
+    ],
+)
+def test_addresses_ids_and_formations_are_checked(override: str, message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        load_config([SIM], [override])
+    text = str(info.value)
+    assert text.startswith(f"--set {override}: ") and message in text
+    assert "\n" not in text
+
+
+def test_every_formation_key_the_goals_know_is_accepted() -> None:
+    spots = ", ".join(f"{k} = [[{-100.0 * i}, 0.0]]" for i, k in enumerate(FORMATION_KEYS))
+    cfg = load_config([SIM], [f"goals.formations={{{spots}}}"])
+    assert set(cfg.goals.formations) == set(FORMATION_KEYS)
+
+
+def test_the_interface_is_checked_against_this_machine() -> None:
+    from susano_ai.service.preflight import check_interface, check_interfaces
+
+    check_interfaces(load_config([SIM]))  # 127.0.0.1: this machine's, the group joins there
+    check_interface("vision", "224.5.23.2", "0.0.0.0")  # the kernel chooses: nothing to try
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind(("203.0.113.77", 0))
+        pytest.skip("203.0.113.77 is an address of this machine")
+    except OSError:
+        pass
+    finally:
+        probe.close()
+    with pytest.raises(ConfigError, match=r"vision\.interface: '203\.0\.113\.77' is not an addr"):
+        check_interface("vision", "224.5.23.2", "203.0.113.77")
+    cfg = load_config([SIM], ['referee.interface="203.0.113.77"'])
+    check_interfaces(cfg)  # the referee is off in the sim profile: not joined, not checked
+    with pytest.raises(ConfigError, match=r"referee\.interface"):
+        check_interfaces(
+            load_config([SIM], ['referee.interface="203.0.113.77"', "referee.enabled=true"])
+        )

@@ -13,7 +13,7 @@ from susano_ai.config import CONFIG_DIR, Config, load_config
 from susano_ai.radio.base import NullLink
 from susano_ai.recording.writer import RecorderStats
 from susano_ai.service.daemon import Daemon
-from susano_ai.service.edges import DatagramSource, Edges
+from susano_ai.service.edges import SOURCE_COUNTERS, DatagramSource, Edges
 from susano_ai.service.scheduler import ManualWaiter
 from susano_ai.tick.record import TickRecord
 from susano_ai.vision.camera import FrameBuilder, Scene
@@ -31,14 +31,18 @@ class FakeSource:
 
     def __init__(self) -> None:
         self.queue: list[Datagram] = []
-        self.dropped = 0
+        self.received = 0
         self.closed = False
         self._end: asyncio.Future[None] = asyncio.get_running_loop().create_future()
 
-    def push(self, t_ns: int, data: bytes) -> None:
-        self.queue.append((t_ns, data))
+    def push(self, t_ns: int, data: bytes, sender: str = "10.0.0.9:10006") -> None:
+        self.received += 1
+        self.queue.append(Datagram(t_ns, data, sender))
 
-    def drain(self) -> list[Datagram]:
+    def counters(self) -> dict[str, int]:
+        return {**dict.fromkeys(SOURCE_COUNTERS, 0), "received": self.received}
+
+    def drain(self, up_to_ns: int | None = None) -> list[Datagram]:
         out, self.queue = self.queue, []
         return out
 
@@ -188,6 +192,9 @@ async def test_a_failing_vision_source_is_restarted_and_the_tick_goes_on() -> No
     assert failed, "the failure is in the tick records while the edge is down"
     assert all(r.counts["edge.vision.restarts"] == 0 for r in ticks if r.tick <= 30)
     assert ticks[-1].counts["edge.vision.restarts"] == 1
+    # The source's counters are in every record; while it is down, its last ones.
+    assert all("vision.kernel_dropped" in r.counts for r in ticks)
+    assert all(r.counts["vision.received"] > 0 for r in failed)
     # During the outage the vision went stale and every robot stopped; after the restart the
     # new source's frames reached the tick again.
     assert any(r.safety == "vision_stale" for r in failed)

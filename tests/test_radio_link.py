@@ -82,6 +82,9 @@ async def rig_factory(tmp_path: Path) -> AsyncIterator[Callable[..., object]]:
         port_file = tmp_path / f"xbee-port-{len(rigs)}"
         emu = XBeeEmulator(api_mode=emu_mode, on_rf=rf.put_nowait, port_file=port_file)
         await emu.start()
+        # A generous TX status timeout: a loaded machine that stalls this loop between a write
+        # and its status must not make these tests see a hung module (tests/faults does that).
+        settings.setdefault("tx_status_timeout_s", GUARD_S)
         cfg = replace(
             RadioSettings(),
             port_file=str(port_file),
@@ -475,7 +478,7 @@ RADIO = "susano_ai.radio."
 RADIO_DIR = Path(__file__).parent.parent / "susano_ai" / "radio"
 
 
-def test_radio_modules_import_no_cycle_and_the_session_does_no_io() -> None:
+def test_radio_modules_import_no_cycle_and_the_session_and_health_do_no_io() -> None:
     graph = {p.stem: _radio_imports(p) for p in RADIO_DIR.glob("*.py")}
     assert graph["backends"] >= {"link", "simlink", "base"}
     done: set[str] = set()
@@ -489,16 +492,17 @@ def test_radio_modules_import_no_cycle_and_the_session_does_no_io() -> None:
 
     for module in graph:
         visit(module, ())
-    session = ast.parse((RADIO_DIR / "session.py").read_text())
-    top = {
-        name.split(".")[0]
-        for node in ast.walk(session)
-        for name in (
-            [a.name for a in node.names]
-            if isinstance(node, ast.Import)
-            else [node.module or ""]
-            if isinstance(node, ast.ImportFrom)
-            else []
-        )
-    }
-    assert not top & {"asyncio", "socket", "serial", "serial_asyncio", "threading", "time"}
+    for pure in ("session.py", "health.py"):
+        tree = ast.parse((RADIO_DIR / pure).read_text())
+        top = {
+            name.split(".")[0]
+            for node in ast.walk(tree)
+            for name in (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else []
+            )
+        }
+        assert not top & {"asyncio", "socket", "serial", "serial_asyncio", "threading", "time"}

@@ -4,6 +4,7 @@ fully indexed, torn files recovered chunk by chunk, drops counted, the Foxglove 
 from __future__ import annotations
 
 import dataclasses
+import errno
 import itertools
 import json
 import math
@@ -18,6 +19,7 @@ import time
 from collections.abc import Iterator
 from datetime import datetime
 from pathlib import Path
+from typing import IO, cast
 
 import pytest
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
@@ -35,6 +37,7 @@ from susano_ai.planner.types import BodyVelocity, Decision
 from susano_ai.recording.reader import (
     RecordingError,
     iter_datagrams,
+    iter_gaps,
     iter_ticks,
     read_config,
     read_metadata,
@@ -44,6 +47,7 @@ from susano_ai.recording.reader import (
 from susano_ai.recording.records import decode_tick, encode_tick, proto_to_tick, tick_to_proto
 from susano_ai.recording.scene import FRAME_ID, build_scene
 from susano_ai.recording.writer import (
+    TOPIC_GAP,
     WRITER_NICE,
     NullRecorder,
     Recorder,
@@ -291,6 +295,7 @@ def test_finished_file_is_valid_and_fully_indexed(tmp_path: Path) -> None:
             "susano_ai.record.TickRecord",
             "susano_ai.record.Datagram",
             "foxglove.SceneUpdate",
+            "susano_ai.record.Gap",
         }
         assert len(summary.metadata_indexes) == 2 and len(summary.attachment_indexes) == 1
         # log_time is the record's own time, and matches publish_time
@@ -505,6 +510,136 @@ def test_full_queue_drops_and_counts_without_blocking(tmp_path: Path) -> None:
     assert recorder.stats().dropped_ticks == 13
     assert [t.tick for t in iter_ticks(path)] == list(range(8))
     assert scan(path).complete
+
+
+def test_datagrams_fill_only_their_share_and_every_gap_is_marked(tmp_path: Path) -> None:
+    path = tmp_path / "share.mcap"
+    recorder = Recorder(path, rec_settings(tmp_path, queue_size=40, datagram_share=0.5))
+    # Not started: nothing drains. 20 datagrams fit (half of 40), the rest of the queue is kept
+    # for the tick records.
+    expected = [[True] * 9, [True] * 9, [True] * 2 + [False] * 7, [False] * 9, [False] * 9]
+    for i in range(5):
+        rec = make_tick(i)
+        kept = [
+            recorder.record_datagram(TOPIC_VISION, rec.t_ns - 9 + k, b"v" * 10) for k in range(9)
+        ]
+        assert kept == expected[i]
+        assert recorder.record_tick(rec)
+    s = recorder.stats()
+    assert (s.dropped_datagrams, s.dropped_ticks, s.dropped_bytes, s.queue_full) == (25, 0, 250, 25)
+    assert s.counts()["record_dropped_datagrams"] == 25
+    recorder.start()
+    assert recorder.sync()
+    recorder.close()
+    got = read_recording(path)
+    assert [t.tick for t in got.ticks()] == [0, 1, 2, 3, 4]
+    gaps = got.gaps()
+    # one marker before each tick whose datagrams were dropped: 7 of tick 2, 9 of 3 and of 4
+    assert [(g.datagrams, g.datagram_bytes, g.ticks) for g in gaps] == [
+        (7, 70, 0),
+        (9, 90, 0),
+        (9, 90, 0),
+    ]
+    t2 = make_tick(2).t_ns
+    assert (gaps[0].t_first_ns, gaps[0].t_last_ns) == (t2 - 7, t2 - 1)
+    order = [m.topic for m in got.messages if m.topic in (TOPIC_TICK, TOPIC_GAP)]
+    assert order == [TOPIC_TICK] * 2 + [TOPIC_GAP, TOPIC_TICK] * 3
+    assert list(iter_gaps(path)) == gaps and recorder.stats().gaps == 3
+
+
+class TinyDisk:
+    """A real file on a disk with room for ``room`` bytes: a write past it is cut short, the
+    next one fails with ENOSPC, as a full file system does. ``room`` can be changed."""
+
+    def __init__(self, path: Path, room: int) -> None:
+        self.fh = open(path, "xb", buffering=0)  # noqa: SIM115 - closed by the recorder
+        self.room = room
+
+    def write(self, data: bytes) -> int:
+        free = self.room - self.fh.tell()
+        if free <= 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return self.fh.write(bytes(data[:free]))
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.fh, name)
+
+
+def test_a_full_disk_is_counted_marked_and_retried(tmp_path: Path) -> None:
+    path = tmp_path / "full.mcap"
+    disks: list[TinyDisk] = []
+
+    def open_file(p: Path) -> IO[bytes]:
+        disks.append(TinyDisk(p, 1 << 30))
+        return cast(IO[bytes], disks[-1])
+
+    recorder = Recorder(path, rec_settings(tmp_path, flush_s=60.0), open_file=open_file)
+    recorder.start()
+    for i in range(160):
+        rec = make_tick(i)
+        recorder.record_datagram(TOPIC_VISION, rec.t_ns - 5, b"d" * 100)
+        recorder.record_tick(rec)
+        if i == 29:
+            assert recorder.sync()
+            good = path.stat().st_size
+        if i == 40:
+            disks[0].room = path.stat().st_size + 3000  # the disk fills during the next flush
+            assert not recorder.sync()
+            assert path.stat().st_size == good  # cut back to the last good flush
+            # readable up to there, no torn end
+            assert scan(path).error == "no footer: file not finished"
+            assert [t.tick for t in iter_ticks(path)] == list(range(30))
+        if i == 120:
+            disks[0].room = 1 << 30
+            assert recorder.sync()
+    recorder.close()
+    s = recorder.stats()
+    # ticks 0..40 were written when the disk filled, kept in memory and written on the retry;
+    # 41..120 came while the file could not be written
+    assert (s.dropped_ticks, s.dropped_datagrams, s.dropped_bytes) == (80, 80, 8000)
+    assert s.write_failed == 160 and s.queue_full == 0 and s.write_errors == 1
+    assert not s.failing and s.error.startswith("OSError: [Errno 28]")
+    got = read_recording(path)
+    assert got.report.complete
+    assert [t.tick for t in got.ticks()] == list(range(41)) + list(range(121, 160))
+    (gap,) = got.gaps()
+    assert (gap.ticks, gap.datagrams, gap.first_tick, gap.last_tick) == (80, 80, 41, 120)
+    assert gap.t_first_ns == make_tick(41).t_ns - 5 and gap.t_last_ns == make_tick(120).t_ns
+    assert gap.write_failed == 160 and "No space left" in gap.error
+
+
+def test_a_disk_still_full_at_close_loses_what_was_not_flushed(tmp_path: Path) -> None:
+    path = tmp_path / "still-full.mcap"
+    disks: list[TinyDisk] = []
+
+    def open_file(p: Path) -> IO[bytes]:
+        disks.append(TinyDisk(p, 1 << 30))
+        return cast(IO[bytes], disks[-1])
+
+    recorder = Recorder(path, rec_settings(tmp_path, flush_s=60.0), open_file=open_file)
+    recorder.start()
+    for i in range(20):
+        recorder.record_tick(make_tick(i))
+    assert recorder.sync()
+    disks[0].room = path.stat().st_size  # full
+    for i in range(20, 30):
+        recorder.record_tick(make_tick(i))
+    recorder.close()
+    s = recorder.stats()
+    assert s.failing and s.write_errors >= 1
+    assert s.dropped_ticks == 10 == s.write_failed  # written, never in the file: counted
+    assert [t.tick for t in iter_ticks(path)] == list(range(20))
+    assert scan(path).error == "no footer: file not finished"
+
+
+def test_a_header_that_cannot_be_written_leaves_no_file(tmp_path: Path) -> None:
+    path = tmp_path / "no-room.mcap"
+    recorder = Recorder(
+        path, rec_settings(tmp_path), open_file=lambda p: cast(IO[bytes], TinyDisk(p, 100))
+    )
+    with pytest.raises(OSError, match="No space left"):
+        recorder.start()
+    assert not path.exists()
 
 
 def test_lifecycle_rules(tmp_path: Path) -> None:

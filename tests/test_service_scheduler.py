@@ -58,6 +58,7 @@ async def test_missed_deadlines_are_skipped_never_run_twice() -> None:
     assert len(indices) == len(set(indices))
     assert sched.stats.missed == 2
     assert sched.stats.overruns == 1
+    assert sched.stats.squeezed == 0  # an overrun leaves more than half a period: no hold-back
     assert seen[4].lateness_ns == 1_000_000
 
 

@@ -42,8 +42,8 @@ def _run(
         t = T0 + k * PERIOD
         vision = []
         if vision_until is None or k < vision_until:
-            vision = [(t - 2_000_000, p) for p in builder.build(t - 5_000_000, SCENE)]
-        ref = [(t - 1_000_000, referee[k])] if referee and k in referee else []
+            vision = [(t - 2_000_000, p, "vision") for p in builder.build(t - 5_000_000, SCENE)]
+        ref = [(t - 1_000_000, referee[k], "referee")] if referee and k in referee else []
         inputs = TickInputs(vision=vision, referee=ref, control=(control or {}).get(k, []))
         outs.append(core.step(k, t, inputs))
     return outs
@@ -64,6 +64,8 @@ def test_robots_head_for_their_goals() -> None:
     outs = _run(TickCore(_cfg()), 40, control=GOTO)
     last = outs[-1]
     assert last.safety == "ok"
+    assert last.counts["robots_stale"] == 0  # every robot is seen every frame
+    assert not any(o.events for o in outs)  # frames from tick 0 on: no safety condition ever
     d = next(d for d in last.decisions if d.robot_id == 2)
     robot = next(r for r in last.world.own if r.id == 2)  # type: ignore[union-attr]
     # the command, turned into the field frame, points at the TTP or the target
@@ -88,6 +90,8 @@ def test_stale_vision_stops_everyone() -> None:
     assert (first - 19) * PERIOD / 1e6 <= 100 + 16 + 2  # within one tick of the 100 ms limit
     for o in outs[first:]:
         assert all(c.stop for c in o.commands) and len(o.commands) == 6
+    entered = [(o.tick, e.condition) for o in outs for e in o.events if e.entered]
+    assert entered.count((first, "vision_stale")) == 1 and len(entered) == 7  # and each robot
 
 
 def test_no_vision_at_all_commands_known_robots_to_stop() -> None:
@@ -99,8 +103,13 @@ def test_no_vision_at_all_commands_known_robots_to_stop() -> None:
 
 def test_halt_from_referee_and_from_the_operator() -> None:
     referee = {
-        10: encode_referee("HALT", packet_timestamp_us=1),
-        30: encode_referee("FORCE_START", packet_timestamp_us=2),
+        # a new command comes with a counter rise and a new command timestamp (docs/vision.md)
+        10: encode_referee(
+            "HALT", command_counter=1, packet_timestamp_us=1, command_timestamp_us=1
+        ),
+        30: encode_referee(
+            "FORCE_START", command_counter=2, packet_timestamp_us=2, command_timestamp_us=2
+        ),
     }
     outs = _run(TickCore(_cfg()), 40, control=GOTO, referee=referee)
     assert outs[9].safety == "ok"

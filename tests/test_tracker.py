@@ -116,6 +116,20 @@ def test_robots_and_ball_are_forgotten_after_forget_s() -> None:
     assert tracker.tracked() == 0
 
 
+def test_measurements_are_stamped_with_the_decoders_stamp() -> None:
+    """``t_stamp_ns`` (a late frame's capture time on its camera's clock), not ``t_recv_ns``:
+    a backlog read at once keeps its spacing, and last_seen_ns is that stamp."""
+    tracker = make_tracker()
+    for k in range(30):  # 2 m/s, received all at once 0.5 s after the first capture
+        robot = (DetectedRobot(1, -1000.0 + 2000.0 * k * PERIOD_NS * 1e-9, 0.0, 0.0, 1.0),)
+        frame = replace(frame_at(500_000_000 + k, robot), t_stamp_ns=k * PERIOD_NS)
+        assert frame.stamp_ns == k * PERIOD_NS and frame_at(7, ()).stamp_ns == 7
+        tracker.update(frame)
+    (r,) = tracker.predict(29 * PERIOD_NS).own
+    assert r.last_seen_ns == 29 * PERIOD_NS
+    assert abs(r.vx - 2.0) < 0.05 and abs(r.vy) < 0.05
+
+
 def test_positive_side_turns_the_world_by_180_degrees() -> None:
     frames = [
         frame_at(k * PERIOD_NS, (DetectedRobot(1, 1000.0 + 10.0 * k, 500.0, 0.25, 1.0),))

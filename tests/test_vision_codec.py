@@ -4,6 +4,7 @@ passed on, never raised."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -93,13 +94,26 @@ def test_round_trip_of_a_detection_frame() -> None:
 
 def test_geometry_with_penalty_sizes_replaces_the_profile() -> None:
     div_b = load_field_profile("div-b-2026")
-    (got,) = VisionDecoder(FIELD).decode(encode_geometry(div_b, penalty=True), 5)
+    venue = replace(div_b, length=9400.0, width=5800.0, penalty_width=2100.0)  # within 10 %
+    decoder = VisionDecoder(div_b)
+    (got,) = decoder.decode(encode_geometry(venue, penalty=True), 5)
     assert isinstance(got, GeometryFrame)
-    assert (got.field.length, got.field.penalty_width, got.field.penalty_depth) == (
-        9000,
-        2000,
-        1000,
-    )
+    assert (got.field.length, got.field.width, got.field.penalty_width) == (9400, 5800, 2100)
+    assert got.field.penalty_depth == 1000 and decoder.field == got.field
+
+
+def test_geometry_of_another_field_is_counted_and_ignored() -> None:
+    decoder = VisionDecoder(FIELD)
+    tiny = replace(FIELD, length=2000.0, width=2000.0, goal_width=400.0)
+    tiny = replace(tiny, penalty_depth=300.0, penalty_width=800.0)
+    for other in (load_field_profile("div-b-2026"), tiny, replace(FIELD, length=13300.0)):
+        assert decoder.decode(encode_geometry(other, penalty=True), 5) == []
+    assert decoder.rejections == {"geometry_mismatch": 3}
+    assert decoder.field == FIELD
+    # within the tolerance (10 % by default, vision.geometry_tolerance)
+    assert decoder.decode(encode_geometry(replace(FIELD, length=13100.0)), 6)
+    strict = VisionDecoder(FIELD, DecoderLimits(geometry_tolerance=0.05))
+    assert strict.decode(encode_geometry(replace(FIELD, length=13100.0)), 6) == []
 
 
 def test_bad_robots_are_dropped_one_by_one() -> None:
@@ -147,16 +161,92 @@ def test_undecodable_bytes_are_counted() -> None:
     assert decoder.rejections["undecodable"] == 2
 
 
-def test_a_frame_going_back_in_time_is_dropped_whole_until_the_camera_restarts() -> None:
-    decoder = VisionDecoder(FIELD, DecoderLimits(time_reset_frames=3))
-    assert cameras(decoder.decode(encode_detection(frame(10.0, blue=(robot(),))), 1))
-    assert decoder.decode(encode_detection(frame(9.99, blue=(robot(),))), 2) == []
-    assert decoder.decode(encode_detection(frame(10.0)), 3) == []  # a repeat is not newer
-    assert cameras(decoder.decode(encode_detection(frame(9.0, camera=1)), 4))  # other camera
+MS = 1_000_000
+RECV0 = 50_000 * MS  # the injected clock; the cameras' clocks start at 10 s
+
+
+def test_a_frame_going_back_in_time_is_dropped_whole() -> None:
+    decoder = VisionDecoder(FIELD)
+    assert cameras(decoder.decode(encode_detection(frame(10.0, blue=(robot(),))), RECV0))
+    assert decoder.decode(encode_detection(frame(9.99, blue=(robot(),))), RECV0 + 2 * MS) == []
+    assert decoder.decode(encode_detection(frame(10.0)), RECV0 + 3 * MS) == []  # not newer
+    assert cameras(decoder.decode(encode_detection(frame(9.0, camera=1)), RECV0))  # own clock
+    assert cameras(decoder.decode(encode_detection(frame(10.02)), RECV0 + 21 * MS))
     assert decoder.rejections == {"time_went_back": 2}
-    # the third older frame in a row: the camera restarted, follow it
-    assert cameras(decoder.decode(encode_detection(frame(0.5)), 5))
-    assert cameras(decoder.decode(encode_detection(frame(0.6)), 6))
+
+
+def feed_camera(
+    decoder: VisionDecoder, captures_s: list[float], recv_ns: list[int], camera: int = 0
+) -> list[CameraFrame | None]:
+    out: list[CameraFrame | None] = []
+    for t, r in zip(captures_s, recv_ns, strict=True):
+        got = cameras(decoder.decode(encode_detection(frame(t, camera, blue=(robot(),))), r))
+        out.append(got[0] if got else None)
+    return out
+
+
+def test_a_spoofed_capture_time_is_rejected_and_moves_nothing() -> None:
+    decoder = VisionDecoder(FIELD)
+    period = 16_666_667
+    captures = [10.0 + k * period / 1e9 for k in range(40)]
+    recv = [RECV0 + 3 * MS + k * period for k in range(40)]
+    for k in (5, 12, 13, 14, 15, 30):  # isolated, and four in a row with t_capture = 1e10
+        captures[k] = 1e10
+    got = feed_camera(decoder, captures, recv)
+    assert [k for k, f in enumerate(got) if f is None] == [5, 12, 13, 14, 15, 30]
+    assert decoder.rejections == {"implausible_time": 6}
+    assert decoder.accepted["camera_restart"] == 0
+    # every real frame keeps its receive time as its stamp: the clock did not move
+    assert all(f.stamp_ns == f.t_recv_ns for f in got if f is not None)
+    assert decoder.clocks[0].offset_ns == RECV0 + 3 * MS - 10 * 10**9
+    # a capture time just ahead of the clock (more than vision.clock_tolerance_ms) too
+    ahead = feed_camera(decoder, [captures[-1] + period / 1e9 + 0.05], [recv[-1] + period])
+    assert ahead == [None] and decoder.rejections["implausible_time"] == 7
+
+
+def test_a_restarted_camera_is_followed_after_time_reset_frames() -> None:
+    decoder = VisionDecoder(FIELD, DecoderLimits(time_reset_frames=4))
+    period = 16_666_667
+    before = [1.8e9 + k * period / 1e9 for k in range(10)]  # unix seconds
+    after = [-1.0 + k * period / 1e9 for k in range(10)]  # a simulator restarted at -1.0 s
+    recv = [RECV0 + k * period for k in range(22)]
+    # two stray frames first (the same time twice: not a clock), then the new clock
+    got = feed_camera(decoder, [*before, 1.0, 1.0, *after], recv)
+    assert all(got[:10])
+    assert got[10:15] == [None] * 5  # the strays, then three of the four that agree
+    assert all(got[15:])
+    assert decoder.rejections == {"implausible_time": 5}
+    assert decoder.accepted["camera_restart"] == 1
+    assert all(f.stamp_ns == f.t_recv_ns for f in got if f is not None)
+
+
+def test_a_camera_restarted_a_little_back_in_time_is_followed_too() -> None:
+    decoder = VisionDecoder(FIELD)  # vision.time_reset_frames = 5
+    period = 16_666_667
+    captures = [10.0 + k * period / 1e9 for k in range(10)]
+    captures += [9.5 + k * period / 1e9 for k in range(10)]  # plausible, but older
+    got = feed_camera(decoder, captures, [RECV0 + k * period for k in range(20)])
+    assert all(got[:10]) and got[10:14] == [None] * 4 and all(got[14:])
+    assert decoder.rejections == {"time_went_back": 4}
+    assert decoder.accepted["camera_restart"] == 1
+
+
+def test_a_backlog_keeps_its_capture_spacing() -> None:
+    decoder = VisionDecoder(FIELD)  # vision.delay_jitter_ms = 10
+    period = 16_666_667
+    captures = [10.0 + k * period / 1e9 for k in range(30)]
+    recv = [RECV0 + 2 * MS + k * period for k in range(30)]
+    for k in range(10, 27):  # a stall: frames 10-26 arrive 1 us apart, just before frame 27
+        recv[k] = recv[27] - (27 - k) * 1000
+    got = feed_camera(decoder, captures, recv)
+    assert all(got) and not decoder.rejections
+    stamps = [f.stamp_ns for f in got if f is not None]
+    assert stamps[:10] == recv[:10] and stamps[27:] == recv[27:]
+    # late frames: capture time on the camera's clock plus the jitter allowance, 10 ms
+    for k in range(10, 27):
+        assert stamps[k] == RECV0 + 2 * MS + k * period + 10 * MS
+    # delayed beyond vision.max_delay_ms (1 s): implausible
+    assert feed_camera(decoder, [captures[-1] + 0.02], [recv[-1] + 1100 * MS]) == [None]
 
 
 def test_absurd_geometry_is_rejected() -> None:
@@ -181,7 +271,8 @@ def check_valid(out: list[VisionFrame], decoder: VisionDecoder) -> None:
             assert all(math.isfinite(v) and v >= 0 for v in values)
             assert 0 < g.penalty_depth < g.length / 2 and 0 < g.penalty_width < g.width
             continue
-        assert 0 <= f.camera_id <= 31 and f.t_capture_ns >= 0
+        assert 0 <= f.camera_id <= 31 and abs(f.t_capture_ns) <= 1e20
+        assert f.stamp_ns <= f.t_recv_ns
         area = decoder.field.outer_area()
         margin = decoder.limits.outside_margin_mm
         for robots in (f.blue, f.yellow):

@@ -15,6 +15,7 @@ from susano_ai.radio.session import (
     Identified,
     PayloadRejected,
     Refused,
+    Unresponsive,
     XBeeSession,
     describe,
 )
@@ -265,3 +266,118 @@ def test_every_payload_comes_out_in_order_in_its_own_frame(
     assert [f.data for f in frames if isinstance(f, kind)] == sent
     ids = [f.frame_id for f in frames if isinstance(f, kind)]
     assert ids == [(6 + n) % 255 + 1 for n in range(len(sent))]
+
+
+# The TX status watch: a module that stops answering -------------------------------------------
+TIMEOUT_NS = 500_000_000  # radio.tx_status_timeout_s default
+TICK_NS = 16_000_000
+
+
+def tx_status(frame_id: int, mode: int = 1, status: int = xbee.TX_SUCCESS) -> bytes:
+    return xbee.encode(xbee.TxStatus(frame_id, status), mode)
+
+
+def test_a_transmit_unanswered_for_the_timeout_makes_the_module_unresponsive_once() -> None:
+    s = identified(1)
+    assert s.timer() is None  # nothing sent, nothing awaited
+    for n in range(3):
+        s.transmit((b"tick",), T0 + n * TICK_NS)
+    due = T0 + TIMEOUT_NS  # from the first frame still unanswered, not the last
+    assert s.timer() == due
+    assert s.handle_timer(due - 1) == []
+    (event,) = s.handle_timer(due)
+    assert isinstance(event, Unresponsive)
+    assert event == Unresponsive(
+        "no TX status within 0.5 s of a transmit (3 frames unanswered)", T0, 3
+    )
+    assert s.state == "unresponsive" and s.timer() is None
+    assert s.handle_timer(due + TIMEOUT_NS) == []  # reported once
+    assert s.counters().get("tx_ok", 0) == 0
+
+
+def test_any_tx_status_clears_the_watch_and_the_next_transmit_starts_it_again() -> None:
+    s = identified(2)
+    s.transmit((b"a", b"b"), T0)  # frame ids 7 and 8
+    assert s.receive(tx_status(7, 2, xbee.TX_CCA_FAILURE), T0 + 1) == []  # an answer is an answer
+    assert s.timer() is None and s.handle_timer(T0 + 10 * TIMEOUT_NS) == []
+    later = T0 + 2 * TIMEOUT_NS
+    s.transmit((b"c",), later)
+    assert s.timer() == later + TIMEOUT_NS
+    assert s.state == "ready"
+
+
+def test_a_status_read_at_the_deadline_counts_before_the_verdict() -> None:
+    s = identified(1)
+    s.transmit((b"a",), T0)
+    assert s.receive(tx_status(7), T0 + TIMEOUT_NS) == []  # in time, even if read at the deadline
+    s.transmit((b"b",), T0 + TIMEOUT_NS)
+    # Bytes that carry no TX status, read after the deadline, bring the verdict with them.
+    robot = xbee.encode(xbee.Rx16(0x0003, 40, 0, b"reply"), 1)
+    (event,) = s.receive(robot, T0 + 2 * TIMEOUT_NS)
+    assert isinstance(event, Unresponsive) and event.since_ns == T0 + TIMEOUT_NS
+    assert s.counters()["rx_rf"] == 1
+
+
+def test_the_timeout_is_a_setting() -> None:
+    s = identified(1, tx_status_timeout_s=0.05)
+    s.transmit((b"a",), T0)
+    assert s.timer() == T0 + 50_000_000
+    (event,) = s.handle_timer(T0 + 50_000_000)
+    assert isinstance(event, Unresponsive) and "within 0.05 s" in event.reason
+
+
+def test_no_watch_without_tx_status_untimed_or_before_the_module_is_identified() -> None:
+    quiet = identified(1, tx_status=False)  # frame id 0: the module sends no status to wait for
+    quiet.transmit((b"a",), T0)
+    assert quiet.timer() is None and quiet.handle_timer(T0 + 10 * TIMEOUT_NS) == []
+    untimed = identified(1)  # the benchmark frames without a time
+    untimed.transmit((b"a",))
+    assert untimed.timer() is None
+    fresh = session(1)
+    fresh.transmit((b"a",), T0)
+    assert fresh.timer() is None  # idle: nothing to judge
+    queries = fresh.connect(T0 + 1)  # a new port forgets the old port's frames
+    assert fresh.timer() == T0 + 1 + 500_000_000  # the handshake deadline only
+    assert fresh.receive(answers(queries, 1), T0 + 2) == [Identified({**MODULE, "AP": 1})]
+    assert fresh.timer() is None
+
+
+def test_disconnect_forgets_the_watch() -> None:
+    s = identified(1)
+    s.transmit((b"a",), T0)
+    s.disconnect()
+    assert s.timer() is None and s.handle_timer(T0 + TIMEOUT_NS) == []
+    s.receive(answers(s.connect(T0 + 1), 1), T0 + 2)
+    assert s.state == "ready" and s.timer() is None
+
+
+@given(
+    steps=st.lists(
+        st.tuples(st.sampled_from(["tx", "status", "check"]), st.integers(0, 300_000_000)),
+        max_size=60,
+    )
+)
+def test_the_watch_follows_the_first_transmit_after_the_last_status(
+    steps: list[tuple[str, int]],
+) -> None:
+    """Against a two-line model: the deadline is the first transmit after the last TX status
+    plus the timeout, and the verdict comes exactly once, when a check is at or past it."""
+    s = identified(1)
+    now, since, verdicts = T0, None, 0
+    for op, dt in steps:
+        now += dt
+        if op == "tx":
+            s.transmit((b"x",), now)
+            since = now if since is None else since
+        elif op == "status":
+            assert s.receive(tx_status(1), now) == []  # any frame id: every status counts
+            since = None
+        else:
+            events = s.handle_timer(now)
+            expected = since is not None and now >= since + TIMEOUT_NS
+            assert [type(e) for e in events] == ([Unresponsive] if expected else [])
+            if expected:
+                verdicts += 1
+                break
+        assert s.timer() == (None if since is None else since + TIMEOUT_NS)
+    assert verdicts <= 1

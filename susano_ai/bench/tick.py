@@ -31,6 +31,7 @@ from typing import Any
 from ..clock import MonotonicClock
 from ..commands import config_from_args
 from ..config import Config
+from ..datagram import Datagram
 from ..recording.writer import NullRecorder, Recorder, TickRecorder
 from ..service.app import SWITCH_INTERVAL_S
 from ..service.gcpace import GcPacer
@@ -183,9 +184,9 @@ async def _one_run(
             if timing.lateness_ns > STALL_NS:
                 lost["explained"] += 2 * (runqueue + steal) >= timing.lateness_ns
         last[0] = sample
-        due: list[tuple[int, bytes]] = []
+        due: list[Datagram] = []
         while cursor < len(packets) and t_start + packets[cursor][0] <= now:
-            due += [(t_start + packets[cursor][0], p) for p in packets[cursor][1]]
+            due += [Datagram(t_start + packets[cursor][0], p, "") for p in packets[cursor][1]]
             cursor += 1
         inputs = TickInputs(vision=due, control=goals)
         goals = []

@@ -1,6 +1,8 @@
 """``susano-ai goto``, ``halt`` and ``resume``: live commands to a running daemon.
 
-They talk to the daemon's control socket (a Unix socket, owner-only; see ``control.socket``).
+They talk to the daemon's control socket (a Unix socket, owner-only; see ``control.socket``), and
+only to one that is the user's, in a directory no other user can write
+(:func:`~susano_ai.service.control.check_socket`): anything else is refused, exit status 1.
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ _PLAIN = (
     (
         "halt",
         "stop every robot now (running daemon)",
-        "Command every robot of a running daemon to stop, until `susano-ai resume` or a goto.",
+        "Command every robot of a running daemon to stop, until `susano-ai resume` (a goto sent\n"
+        "meanwhile is kept for when it resumes).",
     ),
     (
         "resume",

@@ -72,6 +72,8 @@ class _Stats:
     ingest: Ingest
     received: int = 0
     dropped: int = 0
+    kernel_dropped: int = 0
+    rejected_sender: int = 0
     referee_received: int = 0
 
     def summary(self) -> str:
@@ -79,7 +81,9 @@ class _Stats:
         accepted = ", ".join(f"{k} {v}" for k, v in sorted(d.accepted.items())) or "nothing"
         rejected = ", ".join(f"{k} {v}" for k, v in sorted(d.rejections.items())) or "none"
         text = (
-            f"vision: {self.received} packets received, {self.dropped} dropped (queue full); "
+            f"vision: {self.received} packets received, {self.dropped} dropped (queue full), "
+            f"{self.kernel_dropped} dropped by the kernel (receive buffer full), "
+            f"{self.rejected_sender} from senders not in vision.sources; "
             f"accepted: {accepted}; rejected: {rejected}"
         )
         if self.referee_received:
@@ -119,7 +123,7 @@ async def _watch(
     vision = cfg.vision
     interface = "127.0.0.1" if args.demo else vision.interface
     receiver = await DatagramReceiver.open(
-        vision.group, vision.port, interface, clock, vision.queue_size
+        vision.group, vision.port, interface, clock, vision.queue_size, sources=vision.sources
     )
     tasks: list[asyncio.Task[None]] = []
     try:
@@ -165,12 +169,14 @@ async def _watch(
         await asyncio.gather(*tasks, return_exceptions=True)
         stats.received = receiver.received
         stats.dropped = receiver.dropped
+        stats.kernel_dropped = receiver.stats.kernel_dropped
+        stats.rejected_sender = receiver.stats.rejected_sender
         receiver.close()
 
 
 async def _vision(receiver: DatagramReceiver, stats: _Stats) -> None:
     while True:
-        t_recv, data = await receiver.get()
+        t_recv, data, _sender = await receiver.get()
         stats.ingest.feed_vision(t_recv, data)
         stats.received = receiver.received
 
@@ -178,13 +184,15 @@ async def _vision(receiver: DatagramReceiver, stats: _Stats) -> None:
 async def _referee(cfg: Config, clock: Clock, stats: _Stats) -> None:
     ref = cfg.referee
     try:
-        receiver = await DatagramReceiver.open(ref.group, ref.port, ref.interface, clock, 64)
+        receiver = await DatagramReceiver.open(
+            ref.group, ref.port, ref.interface, clock, 64, sources=ref.sources
+        )
     except OSError as exc:
         print(f"susano-ai world: referee not joined: {exc}", file=sys.stderr)
         return
     try:
         while True:
-            t_recv, data = await receiver.get()
+            t_recv, data, _sender = await receiver.get()
             stats.referee_received += 1
             stats.ingest.feed_referee(t_recv, data)
     finally:

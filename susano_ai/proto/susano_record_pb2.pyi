@@ -17,6 +17,32 @@ class Datagram(_message.Message):
     source: str
     def __init__(self, t_recv_ns: _Optional[int] = ..., data: _Optional[bytes] = ..., source: _Optional[str] = ...) -> None: ...
 
+class Gap(_message.Message):
+    __slots__ = ("t_first_ns", "t_last_ns", "ticks", "datagrams", "datagram_bytes", "first_tick", "last_tick", "queue_full", "write_failed", "unencodable", "error")
+    T_FIRST_NS_FIELD_NUMBER: _ClassVar[int]
+    T_LAST_NS_FIELD_NUMBER: _ClassVar[int]
+    TICKS_FIELD_NUMBER: _ClassVar[int]
+    DATAGRAMS_FIELD_NUMBER: _ClassVar[int]
+    DATAGRAM_BYTES_FIELD_NUMBER: _ClassVar[int]
+    FIRST_TICK_FIELD_NUMBER: _ClassVar[int]
+    LAST_TICK_FIELD_NUMBER: _ClassVar[int]
+    QUEUE_FULL_FIELD_NUMBER: _ClassVar[int]
+    WRITE_FAILED_FIELD_NUMBER: _ClassVar[int]
+    UNENCODABLE_FIELD_NUMBER: _ClassVar[int]
+    ERROR_FIELD_NUMBER: _ClassVar[int]
+    t_first_ns: int
+    t_last_ns: int
+    ticks: int
+    datagrams: int
+    datagram_bytes: int
+    first_tick: int
+    last_tick: int
+    queue_full: int
+    write_failed: int
+    unencodable: int
+    error: str
+    def __init__(self, t_first_ns: _Optional[int] = ..., t_last_ns: _Optional[int] = ..., ticks: _Optional[int] = ..., datagrams: _Optional[int] = ..., datagram_bytes: _Optional[int] = ..., first_tick: _Optional[int] = ..., last_tick: _Optional[int] = ..., queue_full: _Optional[int] = ..., write_failed: _Optional[int] = ..., unencodable: _Optional[int] = ..., error: _Optional[str] = ...) -> None: ...
+
 class Robot(_message.Message):
     __slots__ = ("id", "x", "y", "theta", "vx", "vy", "omega", "last_seen_ns")
     ID_FIELD_NUMBER: _ClassVar[int]
@@ -161,7 +187,7 @@ class LinkStatus(_message.Message):
     def __init__(self, backend: _Optional[str] = ..., state: _Optional[str] = ..., counters: _Optional[_Mapping[str, int]] = ...) -> None: ...
 
 class TickRecord(_message.Message):
-    __slots__ = ("tick", "t_ns", "scheduled_ns", "lateness_ns", "predict_ns", "vision_age_ns", "safety", "referee_command", "world", "decisions", "radio_frames", "link", "stage_ns", "counts", "errors")
+    __slots__ = ("tick", "t_ns", "scheduled_ns", "lateness_ns", "predict_ns", "vision_age_ns", "safety", "referee_command", "world", "decisions", "radio_frames", "link", "stage_ns", "counts", "errors", "game_state", "constraints")
     class StageNsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -191,6 +217,8 @@ class TickRecord(_message.Message):
     STAGE_NS_FIELD_NUMBER: _ClassVar[int]
     COUNTS_FIELD_NUMBER: _ClassVar[int]
     ERRORS_FIELD_NUMBER: _ClassVar[int]
+    GAME_STATE_FIELD_NUMBER: _ClassVar[int]
+    CONSTRAINTS_FIELD_NUMBER: _ClassVar[int]
     tick: int
     t_ns: int
     scheduled_ns: int
@@ -206,4 +234,14 @@ class TickRecord(_message.Message):
     stage_ns: _containers.ScalarMap[str, int]
     counts: _containers.ScalarMap[str, int]
     errors: _containers.RepeatedScalarFieldContainer[str]
-    def __init__(self, tick: _Optional[int] = ..., t_ns: _Optional[int] = ..., scheduled_ns: _Optional[int] = ..., lateness_ns: _Optional[int] = ..., predict_ns: _Optional[int] = ..., vision_age_ns: _Optional[int] = ..., safety: _Optional[str] = ..., referee_command: _Optional[str] = ..., world: _Optional[_Union[World, _Mapping]] = ..., decisions: _Optional[_Iterable[_Union[Decision, _Mapping]]] = ..., radio_frames: _Optional[_Iterable[bytes]] = ..., link: _Optional[_Union[LinkStatus, _Mapping]] = ..., stage_ns: _Optional[_Mapping[str, int]] = ..., counts: _Optional[_Mapping[str, int]] = ..., errors: _Optional[_Iterable[str]] = ...) -> None: ...
+    game_state: str
+    constraints: _containers.RepeatedCompositeFieldContainer[RobotConstraints]
+    def __init__(self, tick: _Optional[int] = ..., t_ns: _Optional[int] = ..., scheduled_ns: _Optional[int] = ..., lateness_ns: _Optional[int] = ..., predict_ns: _Optional[int] = ..., vision_age_ns: _Optional[int] = ..., safety: _Optional[str] = ..., referee_command: _Optional[str] = ..., world: _Optional[_Union[World, _Mapping]] = ..., decisions: _Optional[_Iterable[_Union[Decision, _Mapping]]] = ..., radio_frames: _Optional[_Iterable[bytes]] = ..., link: _Optional[_Union[LinkStatus, _Mapping]] = ..., stage_ns: _Optional[_Mapping[str, int]] = ..., counts: _Optional[_Mapping[str, int]] = ..., errors: _Optional[_Iterable[str]] = ..., game_state: _Optional[str] = ..., constraints: _Optional[_Iterable[_Union[RobotConstraints, _Mapping]]] = ...) -> None: ...
+
+class RobotConstraints(_message.Message):
+    __slots__ = ("robot_id", "names")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    NAMES_FIELD_NUMBER: _ClassVar[int]
+    robot_id: int
+    names: _containers.RepeatedScalarFieldContainer[str]
+    def __init__(self, robot_id: _Optional[int] = ..., names: _Optional[_Iterable[str]] = ...) -> None: ...

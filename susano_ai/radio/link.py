@@ -6,6 +6,11 @@ the sans-I/O :class:`susano_ai.radio.session.XBeeSession`; :class:`XBeeLink` mov
 through pyserial-asyncio, passes it the time, and acts on its events. The interface it
 implements is :class:`susano_ai.radio.base.RadioLink`; ``make_link`` is in
 :mod:`susano_ai.radio.backends`.
+
+A module that stops answering (the session's TX status watch reports it :class:`Unresponsive`,
+checked by a loop timer armed at send time) makes the link ``failing``: logged once, the port is
+closed and the reopen loop runs with its AT identity check; the state stays ``failing`` through
+the attempts until an open succeeds (logged once as recovered).
 """
 
 from __future__ import annotations
@@ -27,13 +32,14 @@ from susano_ai.radio.session import (
     Identified,
     PayloadRejected,
     SessionEvent,
+    Unresponsive,
     XBeeSession,
     describe,
 )
 from susano_ai.radio.types import LinkStatus, RobotCommand
 from susano_ai.settings import RadioSettings
 
-LinkState = str  # "open", "opening", "down"
+LinkState = str  # "open", "opening", "down", "failing"
 _ExceptionHandler = Callable[[asyncio.AbstractEventLoop, dict[str, Any]], object]
 
 
@@ -107,7 +113,8 @@ class XBeeLink:
 
     Each RF payload of a tick goes out as its own TX16 broadcast (``radio.address64`` = 0xFFFF)
     or TX64 unicast frame, all of a tick's frames in one write. While the port is down frames
-    are dropped and counted, never queued. ``clock`` (monotonic ns) times the handshake."""
+    are dropped and counted, never queued. ``clock`` (monotonic ns) times the handshake and
+    the TX status watch (the ``now_ns`` of ``send`` is the tick's and is not used here)."""
 
     backend = "xbee"
 
@@ -130,6 +137,10 @@ class XBeeLink:
         self._handshake: asyncio.Future[SessionEvent] | None = None
         self._closed = False
         self._close_event: asyncio.Event | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._watch: asyncio.TimerHandle | None = None
+        self._failing_since_ns: int | None = None  # set while failing
+        self._path = ""  # the port of the current open
 
     @property
     def identity(self) -> dict[str, int]:
@@ -137,6 +148,8 @@ class XBeeLink:
         return self._session.identity
 
     def _set_state(self, state: LinkState) -> None:
+        if self._failing_since_ns is not None and not self._closed and state != "open":
+            state = "failing"  # until an open succeeds, whatever the attempts do
         if state != self._state:
             self._state = state
             if self._on_state is not None:
@@ -149,7 +162,7 @@ class XBeeLink:
             self._counters["dropped_down"] += 1
             return
         try:
-            data = self._session.transmit(frames)
+            data = self._session.transmit(frames, self._clock())
         except PayloadRejected as exc:
             self._counters["rejected"] += 1
             self._detail = f"payload refused: {exc}"
@@ -157,6 +170,8 @@ class XBeeLink:
         self._counters["sent"] += 1
         if proto.offer(data):
             self._counters["replaced"] += 1
+        if self._watch is None:
+            self._arm_watch()
 
     def status(self) -> LinkStatus:
         counters = dict(self._counters)
@@ -169,6 +184,9 @@ class XBeeLink:
             self._on_event(event)
 
     def _on_event(self, event: SessionEvent) -> None:
+        if isinstance(event, Unresponsive):
+            self._fail(event)
+            return
         handshake = self._handshake
         if handshake is not None and not handshake.done():
             handshake.set_result(event)
@@ -182,6 +200,52 @@ class XBeeLink:
             if exc is not None:
                 self._detail = f"port lost: {exc}"
 
+    # Health ------------------------------------------------------------------------------
+    def _arm_watch(self) -> None:
+        """A loop timer at the session's TX status deadline (one at a time: a deadline only
+        moves later, so a timer that fires early re-arms itself)."""
+        due = self._session.timer()
+        if due is None or self._loop is None or self._state != "open":
+            return
+        delay_s = max(due - self._clock(), 0) / 1e9
+        self._watch = self._loop.call_later(delay_s, self._on_watch)
+
+    def _on_watch(self) -> None:
+        self._watch = None
+        if self._state != "open":
+            return
+        for event in self._session.handle_timer(self._clock()):
+            self._on_event(event)
+        self._arm_watch()
+
+    def _disarm_watch(self) -> None:
+        if self._watch is not None:
+            self._watch.cancel()
+            self._watch = None
+
+    def _fail(self, event: Unresponsive) -> None:
+        """The module stopped answering: failing, logged once, and the port closed (the reopen
+        loop takes over, with its AT identity check)."""
+        proto = self._proto
+        if proto is None or self._state != "open":
+            return
+        self._counters["failures"] += 1
+        self._failing_since_ns = self._clock()
+        self._detail = f"{self._path}: {event.reason}"
+        self._log.warning("xbee failing", port=self._path, reason=event.reason)
+        self._set_state("failing")
+        self._disarm_watch()
+        if proto.transport is not None and not proto.transport.is_closing():
+            proto.transport.abort()  # connection_lost follows: _serve returns, the loop reopens
+
+    def _recovered(self, path: str) -> None:
+        since = self._failing_since_ns
+        if since is None:
+            return
+        self._failing_since_ns = None
+        failing_s = round((self._clock() - since) / 1e9, 3)
+        self._log.info("xbee recovered", port=path, failing_s=failing_s)
+
     # The I/O task ------------------------------------------------------------------------
     def port_path(self) -> str:
         """``radio.port``, or the path written in ``radio.port_file`` (re-read every time)."""
@@ -194,7 +258,7 @@ class XBeeLink:
 
     async def run(self) -> None:
         self._close_event = asyncio.Event()
-        loop = asyncio.get_running_loop()
+        loop = self._loop = asyncio.get_running_loop()
         previous = loop.get_exception_handler()
         mine = self._exception_handler(previous)
         loop.set_exception_handler(mine)
@@ -266,6 +330,7 @@ class XBeeLink:
         if not path:
             raise LinkRefused("no serial port configured (radio.port / radio.port_file)")
         self._counters["reopen_attempts"] += 1
+        self._path = path
         self._set_state("opening")
         loop = asyncio.get_running_loop()
         transport, proto = await serial_asyncio.create_serial_connection(
@@ -276,11 +341,14 @@ class XBeeLink:
         try:
             await proto.made
             await self._identify(proto, path)
+            self._recovered(path)
             self._set_state("open")
             self._counters["opens"] += 1
             exc = await proto.lost
-            self._log.warning("xbee port lost", port=path, error=str(exc) if exc else "closed")
+            if self._failing_since_ns is None:  # not the link's own close of a failing module
+                self._log.warning("xbee port lost", port=path, error=str(exc) if exc else "closed")
         finally:
+            self._disarm_watch()
             self._proto = None
             self._set_state("down")
             if not transport.is_closing():
@@ -328,6 +396,7 @@ class XBeeLink:
 
     async def close(self) -> None:
         self._closed = True
+        self._disarm_watch()
         if self._close_event is not None:
             self._close_event.set()
         proto = self._proto

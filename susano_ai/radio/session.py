@@ -9,9 +9,12 @@ What it owns: the frame ids (1..255, shared by AT queries and transmit requests)
 handshake at open (AP, HV, VR, MY, CH, ID sent at once, answers matched by frame id, judged when
 all are in or at the ``radio.at_timeout_s`` deadline), the module identity, the wrapping of each
 RF payload into one TX16 broadcast or TX64 unicast frame (refused above 100 bytes), the streaming
-framer, and the counters of what the module sends back.
+framer, the counters of what the module sends back, and the watch on its TX status answers (with
+``radio.tx_status`` on: a frame transmitted at a time passed in and no TX status at all within
+``radio.tx_status_timeout_s`` is a module that stopped answering).
 
-A handshake ends in exactly one event: :class:`Identified` or :class:`Refused`.
+A handshake ends in exactly one event: :class:`Identified` or :class:`Refused`. A module that stops
+answering TX status while ready gives one :class:`Unresponsive`.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from susano_ai.units import s_to_ns
 
 IDENTITY_COMMANDS = ("AP", "HV", "VR", "MY", "CH", "ID")
 
-SessionState = str  # "idle", "identifying", "ready", "refused"
+SessionState = str  # "idle", "identifying", "ready", "refused", "unresponsive"
 
 _TX_STATUS_COUNTERS = {
     xbee.TX_SUCCESS: "tx_ok",
@@ -55,7 +58,17 @@ class Refused:
     reason: str
 
 
-SessionEvent = Identified | Refused
+@dataclass(frozen=True, slots=True)
+class Unresponsive:
+    """No TX status came back within ``radio.tx_status_timeout_s`` of the first transmit still
+    unanswered (``since_ns``); ``unanswered`` frames went out since the last TX status."""
+
+    reason: str
+    since_ns: int
+    unanswered: int
+
+
+SessionEvent = Identified | Refused | Unresponsive
 
 
 def describe(identity: Mapping[str, int]) -> str:
@@ -80,6 +93,10 @@ class XBeeSession:
         self._pending: dict[int, str] = {}  # frame id -> AT command still unanswered
         self._answers: dict[str, xbee.AtResponse] = {}
         self._deadline_ns: int | None = None
+        # The TX status watch: the first transmit not followed by any TX status, and how many
+        # frames went out since the last one.
+        self._tx_since_ns: int | None = None
+        self._tx_unanswered = 0
 
     # Entry points ------------------------------------------------------------------------
     def connect(self, now_ns: int) -> bytes:
@@ -87,6 +104,7 @@ class XBeeSession:
         self._framer.reset()
         self._pending.clear()
         self._answers.clear()
+        self._clear_watch()
         out = b""
         for command in IDENTITY_COMMANDS:
             fid = self._next_frame_id()
@@ -100,14 +118,21 @@ class XBeeSession:
         """The port is gone: forget the handshake in progress and any partial frame."""
         self._framer.reset()
         self._answers.clear()
+        self._clear_watch()
         self._end("idle")
 
     def timer(self) -> int | None:
-        """When :meth:`handle_timer` is due (the handshake deadline), or None."""
+        """When :meth:`handle_timer` is due, or None: while identifying the handshake deadline;
+        while ready, with a transmit unanswered, the time its TX status is overdue."""
+        if self.state == "ready":
+            return self._tx_deadline()
         return self._deadline_ns
 
     def handle_timer(self, now_ns: int) -> list[SessionEvent]:
-        """The handshake refused when its deadline has passed with answers missing."""
+        """The handshake refused when its deadline has passed with answers missing; a ready
+        module :class:`Unresponsive` (once) when its TX status is overdue."""
+        if self.state == "ready":
+            return self._check_tx_status(now_ns)
         if self.state != "identifying" or self._deadline_ns is None or now_ns < self._deadline_ns:
             return []
         missing = [c for c in IDENTITY_COMMANDS if c not in self._answers]
@@ -126,6 +151,7 @@ class XBeeSession:
         for frame in self._framer.feed(data):
             if isinstance(frame, xbee.TxStatus):
                 self._counters[_TX_STATUS_COUNTERS.get(frame.status, "tx_other")] += 1
+                self._clear_watch()  # any status: the module answers
             elif isinstance(frame, xbee.AtResponse):
                 command = self._pending.pop(frame.frame_id, None)
                 if command is None:
@@ -140,11 +166,16 @@ class XBeeSession:
                 self._counters["rx_unexpected"] += 1
         return events + self.handle_timer(now_ns)
 
-    def transmit(self, payloads: Sequence[bytes]) -> bytes:
+    def transmit(self, payloads: Sequence[bytes], now_ns: int | None = None) -> bytes:
         """One API frame per RF payload, in order: TX16 broadcast when ``radio.address64`` is
         0xFFFF, else TX64 unicast; each with its own frame id when ``radio.tx_status`` asks for
         TX status frames (0 otherwise). Raises :class:`PayloadRejected` for a payload over 100
-        bytes, before any frame id is taken."""
+        bytes, before any frame id is taken.
+
+        ``now_ns``, the time the frames go out, starts the TX status watch (with
+        ``radio.tx_status`` on): unless a TX status arrives by ``now_ns +
+        radio.tx_status_timeout_s``, :meth:`handle_timer` then reports the module
+        :class:`Unresponsive`. Without it the frames are built untimed (the benchmark)."""
         for part in payloads:
             if len(part) > pl.MAX_RF_PAYLOAD:
                 raise PayloadRejected(
@@ -160,6 +191,10 @@ class XBeeSession:
                 out += xbee.tx16(part, frame_id=fid, api_mode=api_mode)
             else:
                 out += xbee.tx64(part, dest=dest, frame_id=fid, api_mode=api_mode)
+        if tx_status and now_ns is not None and payloads:
+            if self._tx_since_ns is None:
+                self._tx_since_ns = now_ns
+            self._tx_unanswered += len(payloads)
         return out
 
     def counters(self) -> dict[str, int]:
@@ -176,6 +211,29 @@ class XBeeSession:
     def _next_frame_id(self) -> int:
         self._frame_id = self._frame_id % 255 + 1
         return self._frame_id
+
+    def _tx_deadline(self) -> int | None:
+        if self._tx_since_ns is None:
+            return None
+        return self._tx_since_ns + s_to_ns(self.settings.tx_status_timeout_s)
+
+    def _check_tx_status(self, now_ns: int) -> list[SessionEvent]:
+        since, due = self._tx_since_ns, self._tx_deadline()
+        if since is None or due is None or now_ns < due:
+            return []
+        event = Unresponsive(
+            f"no TX status within {self.settings.tx_status_timeout_s} s of a transmit "
+            f"({self._tx_unanswered} frames unanswered)",
+            since,
+            self._tx_unanswered,
+        )
+        self._clear_watch()
+        self._end("unresponsive")
+        return [event]
+
+    def _clear_watch(self) -> None:
+        self._tx_since_ns = None
+        self._tx_unanswered = 0
 
     def _judge(self) -> SessionEvent:
         """Every query is answered: the statuses, then the API mode."""
@@ -211,6 +269,7 @@ __all__ = [
     "PayloadRejected",
     "Refused",
     "SessionEvent",
+    "Unresponsive",
     "XBeeSession",
     "describe",
 ]

@@ -9,6 +9,12 @@ Both take the tick's commands (not the radio payload) and stream one UDP datagra
   velnormal = left, velangular = angular); grSim answers nothing.
 
 A command with a non-finite field, or with ``stop`` set, is sent as zero velocity, no kick.
+
+Health: every send failing (the ICMP errors of a port where nothing listens) for
+``radio.sim_fail_timeout_s`` makes the link ``failing`` (logged once), and its socket is recreated
+(at once, then with the reopen backoff) until a datagram goes out without an error again (logged
+once as recovered). The verdict is :class:`susano_ai.radio.health.SendHealth`'s, at send time,
+on the tick's ``now_ns``.
 """
 
 from __future__ import annotations
@@ -27,8 +33,10 @@ from susano_ai.proto import (
     ssl_simulation_robot_control_pb2,
     ssl_simulation_robot_feedback_pb2,
 )
+from susano_ai.radio.health import HealthChange, SendHealth
 from susano_ai.radio.types import LinkStatus, RobotCommand
 from susano_ai.settings import RadioSettings
+from susano_ai.units import s_to_ns
 
 
 def safe_command(command: RobotCommand) -> RobotCommand:
@@ -97,6 +105,10 @@ def grsim_packet(
 class _Datagrams(asyncio.DatagramProtocol):
     def __init__(self, link: _UdpLink) -> None:
         self.link = link
+        self.transport: Any = None
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = transport
 
     def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
         self.link._on_datagram(data)
@@ -104,9 +116,11 @@ class _Datagrams(asyncio.DatagramProtocol):
     def error_received(self, exc: Exception) -> None:
         self.link._counters["send_errors"] += 1
         self.link._detail = f"UDP error: {exc}"
+        self.link._health.error()
 
     def connection_lost(self, exc: Exception | None) -> None:
-        self.link._transport = None
+        if self.link._transport is self.transport:  # not a replaced socket's late callback
+            self.link._transport = None
 
 
 class _UdpLink:
@@ -120,7 +134,14 @@ class _UdpLink:
         self._counters: Counter[str] = Counter()
         self._transport: Any = None
         self._detail = ""
-        self._closed: asyncio.Event | None = None
+        self._closing = False
+        self._reopen_due = False
+        self._wake = asyncio.Event()  # close() or a reopen asked for
+        self._health = SendHealth(
+            s_to_ns(settings.sim_fail_timeout_s),
+            s_to_ns(settings.reopen_min_s),
+            s_to_ns(settings.reopen_max_s),
+        )
 
     def _encode(self, commands: Sequence[RobotCommand], now_ns: int) -> bytes:
         raise NotImplementedError
@@ -137,35 +158,67 @@ class _UdpLink:
             # The socket did not take the last datagram: drop this one rather than queue it.
             self._counters["dropped_busy"] += 1
             return
+        change = self._health.sending(now_ns)
+        if change is not None:
+            self._on_health(change)
         try:
             transport.sendto(self._encode(commands, now_ns))
         except (OSError, ValueError) as exc:
             self._counters["send_errors"] += 1
             self._detail = str(exc)
+            self._health.error()
             return
         self._counters["sent"] += 1
 
+    def _on_health(self, change: HealthChange) -> None:
+        where = {"backend": self.backend, "host": self.host, "port": self.port}
+        if change == "recovered":
+            self._log.info("sim link recovered", **where)
+            return
+        if change == "failing":
+            self._counters["failures"] += 1
+            self._log.warning(
+                "sim link failing",
+                **where,
+                error=self._detail,
+                failing_for_s=self.settings.sim_fail_timeout_s,
+            )
+        self._reopen_due = True  # "failing" and "reopen": recreate the socket
+        self._wake.set()
+
     def status(self) -> LinkStatus:
-        state = "open" if self._transport is not None else "down"
+        if self._health.failing:
+            state = "failing"
+        else:
+            state = "open" if self._transport is not None else "down"
         return LinkStatus(self.backend, state, dict(self._counters), self._detail)
 
     async def run(self) -> None:
-        self._closed = asyncio.Event()
         loop = asyncio.get_running_loop()
-        transport, _ = await loop.create_datagram_endpoint(
-            lambda: _Datagrams(self), remote_addr=(self.host, self.port)
-        )
-        self._transport = transport
-        self._log.info("sim link open", backend=self.backend, host=self.host, port=self.port)
-        try:
-            await self._closed.wait()
-        finally:
-            self._transport = None
-            transport.close()
+        first = True
+        while not self._closing:
+            transport, _ = await loop.create_datagram_endpoint(
+                lambda: _Datagrams(self), remote_addr=(self.host, self.port)
+            )
+            self._transport = transport
+            self._health.reopened()
+            self._counters["opens"] += 1
+            log = self._log.info if first else self._log.debug
+            log("sim link open", backend=self.backend, host=self.host, port=self.port)
+            first = False
+            try:
+                while not (self._closing or self._reopen_due):
+                    await self._wake.wait()
+                    self._wake.clear()
+            finally:
+                self._reopen_due = False
+                if self._transport is transport:
+                    self._transport = None
+                transport.close()
 
     async def close(self) -> None:
-        if self._closed is not None:
-            self._closed.set()
+        self._closing = True
+        self._wake.set()
         transport, self._transport = self._transport, None
         if transport is not None:
             transport.close()

@@ -40,8 +40,8 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from ..proto import susano_record_pb2 as pb
 from ..tick.record import DATAGRAM_TOPICS, TOPIC_TICK, RawDatagram, TickRecord
-from .records import proto_to_datagram, proto_to_tick
-from .writer import ATTACHMENT_CONFIG, METADATA_CONFIG, METADATA_RUN
+from .records import RecordingGap, proto_to_datagram, proto_to_gap, proto_to_tick
+from .writer import ATTACHMENT_CONFIG, METADATA_CONFIG, METADATA_RUN, TOPIC_GAP
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 _FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary_start, summary_offset_start, crc
@@ -49,6 +49,7 @@ _FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary_start, summary_offse
 _KNOWN: dict[str, Callable[[bytes], Any]] = {
     "susano_ai.record.TickRecord": pb.TickRecord.FromString,
     "susano_ai.record.Datagram": pb.Datagram.FromString,
+    "susano_ai.record.Gap": pb.Gap.FromString,
     "foxglove.SceneUpdate": SceneUpdate.FromString,
 }
 
@@ -110,9 +111,17 @@ class Recording:
     def ticks(self) -> list[TickRecord]:
         return [proto_to_tick(m.message) for m in self.messages if _is_tick(m)]
 
+    def gaps(self) -> list[RecordingGap]:
+        """The gap markers: what the recorder lost, and when (docs/recording.md)."""
+        return [proto_to_gap(m.message) for m in self.messages if _is_gap(m)]
+
 
 def _is_tick(m: RecordedMessage) -> bool:
     return m.topic == TOPIC_TICK and isinstance(m.message, pb.TickRecord)
+
+
+def _is_gap(m: RecordedMessage) -> bool:
+    return m.topic == TOPIC_GAP and isinstance(m.message, pb.Gap)
 
 
 class _Decoders:
@@ -383,6 +392,13 @@ def iter_ticks(path: str | Path) -> Iterator[TickRecord]:
             yield proto_to_tick(m.message)
 
 
+def iter_gaps(path: str | Path) -> Iterator[RecordingGap]:
+    """Every gap marker of the recording: what the recorder lost, and when."""
+    for m in RecordingReader(path).messages([TOPIC_GAP]):
+        if isinstance(m.message, pb.Gap):
+            yield proto_to_gap(m.message)
+
+
 def iter_datagrams(path: str | Path, topic: str) -> Iterator[RawDatagram]:
     """Every raw datagram of ``topic`` (/vision/raw or /referee/raw) with its receive time."""
     if topic not in DATAGRAM_TOPICS:
@@ -428,6 +444,7 @@ __all__ = [
     "RecordingError",
     "RecordingReader",
     "iter_datagrams",
+    "iter_gaps",
     "iter_messages",
     "iter_ticks",
     "read_config",

@@ -8,6 +8,8 @@ Units as everywhere: positions mm, velocities m/s, angles rad, times integer ns.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from ..field import FieldGeometry
 from ..planner.types import BodyVelocity, Decision
 from ..proto import susano_record_pb2 as pb
@@ -24,6 +26,67 @@ def datagram_to_proto(t_recv_ns: int, data: bytes, source: str = "") -> pb.Datag
 
 def proto_to_datagram(msg: pb.Datagram) -> RawDatagram:
     return RawDatagram(t_recv_ns=msg.t_recv_ns, data=bytes(msg.data), source=msg.source)
+
+
+# ---------------------------------------------------------------------------------------------
+# Gap markers
+
+
+@dataclass(frozen=True, slots=True)
+class RecordingGap:
+    """What the recorder lost between two markers (channel /recording/gap, docs/recording.md).
+
+    Times are the lost items' own times (a tick's ``t_ns``, a datagram's ``t_recv_ns``);
+    ``first_tick`` / ``last_tick`` are -1 when no tick record was lost. ``queue_full``,
+    ``write_failed`` and ``unencodable`` split the lost items by cause."""
+
+    t_first_ns: int
+    t_last_ns: int
+    ticks: int = 0
+    datagrams: int = 0
+    datagram_bytes: int = 0
+    first_tick: int = -1
+    last_tick: int = -1
+    queue_full: int = 0
+    write_failed: int = 0
+    unencodable: int = 0
+    error: str = ""
+
+    @property
+    def items(self) -> int:
+        return self.ticks + self.datagrams
+
+
+def gap_to_proto(gap: RecordingGap) -> pb.Gap:
+    return pb.Gap(
+        t_first_ns=gap.t_first_ns,
+        t_last_ns=gap.t_last_ns,
+        ticks=gap.ticks,
+        datagrams=gap.datagrams,
+        datagram_bytes=gap.datagram_bytes,
+        first_tick=gap.first_tick,
+        last_tick=gap.last_tick,
+        queue_full=gap.queue_full,
+        write_failed=gap.write_failed,
+        unencodable=gap.unencodable,
+        error=gap.error,
+    )
+
+
+def proto_to_gap(m: pb.Gap) -> RecordingGap:
+    return RecordingGap(
+        t_first_ns=m.t_first_ns,
+        t_last_ns=m.t_last_ns,
+        ticks=m.ticks,
+        datagrams=m.datagrams,
+        datagram_bytes=m.datagram_bytes,
+        first_tick=m.first_tick,
+        last_tick=m.last_tick,
+        queue_full=m.queue_full,
+        write_failed=m.write_failed,
+        unencodable=m.unencodable,
+        error=m.error,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -111,7 +174,10 @@ def tick_to_proto(rec: TickRecord) -> pb.TickRecord:
         stage_ns=rec.stage_ns,
         counts=rec.counts,
         errors=rec.errors,
+        game_state=rec.game_state,
     )
+    for rid in sorted(rec.constraints):
+        out.constraints.add(robot_id=rid, names=rec.constraints[rid])
     if rec.world is not None:
         _fill_world(out.world, rec.world)
     for d in rec.decisions:
@@ -204,6 +270,8 @@ def proto_to_tick(m: pb.TickRecord) -> TickRecord:
         stage_ns=dict(sorted(m.stage_ns.items())),
         counts=dict(sorted(m.counts.items())),
         errors=tuple(m.errors),
+        game_state=m.game_state,
+        constraints={c.robot_id: tuple(c.names) for c in m.constraints},
     )
 
 

@@ -1,22 +1,28 @@
 """The MCAP recorder: the tick loop hands it records, one writer thread puts them in the file.
 
 ``record_tick`` and ``record_datagram`` never block: they put the item in a bounded queue and,
-when the queue is full, drop it and count the drop. One writer thread (started by
-:meth:`Recorder.start`, never by the constructor) converts, compresses and writes. At least every
-``recording.flush_s`` the thread closes the current chunk (``mcap.writer.Writer.flush``), flushes
-Python's buffer and ``fsync``s the file, so a crash or a power loss loses at most about that much.
-:meth:`Recorder.close` drains the queue and ``finish()``es the writer, so the file is valid and
-fully indexed (summary, statistics, chunk and message indexes).
+when it is full, drop it and count the drop. Datagrams may fill only ``recording.datagram_share``
+of the queue, so under a flood they are dropped first and the tick records still get in. One
+writer thread (started by :meth:`Recorder.start`, never by the constructor) converts, compresses
+and writes. At least every ``recording.flush_s`` the thread closes the current chunk
+(``mcap.writer.Writer.flush``), writes it and ``fsync``s the file, so a crash or a power loss
+loses at most about that much. A write that fails (a full disk) cuts the file back to its last
+good flush and is tried again every ``flush_s``; meanwhile items are dropped and counted, and
+when the file can be written again a gap marker (``/recording/gap``) says what was lost, as it
+does after queue drops. :meth:`Recorder.close` drains the queue and ``finish()``es the writer,
+so the file is valid and fully indexed (summary, statistics, chunk and message indexes).
 
 Channels (docs/recording.md): ``/tick`` (susano_ai.record.TickRecord, one per tick),
-``/vision/raw`` and ``/referee/raw`` (susano_ai.record.Datagram, as received), ``/scene``
-(foxglove.SceneUpdate at ``recording.scene_hz``). Every message's ``log_time`` and
-``publish_time`` are set explicitly to the record's own time on the injected clock.
+``/vision/raw``, ``/referee/raw`` and ``/control/raw`` (susano_ai.record.Datagram, as received),
+``/scene`` (foxglove.SceneUpdate at ``recording.scene_hz``), ``/recording/gap``
+(susano_ai.record.Gap, one per gap). Every message's ``log_time`` and ``publish_time`` are set
+explicitly to the record's own time on the injected clock.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import queue
@@ -24,12 +30,13 @@ import re
 import socket
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import IO, Any, Protocol
+from typing import IO, Any, Protocol, cast
 
+import structlog
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.well_known import MessageEncoding
 from mcap.writer import CompressionType
@@ -49,13 +56,17 @@ from ..tick.record import (
     TOPIC_VISION,
     TickRecord,
 )
-from .records import datagram_to_proto, tick_to_proto
+from .records import RecordingGap, datagram_to_proto, gap_to_proto, tick_to_proto
 from .scene import build_scene
+
+log = structlog.get_logger("recording")
 
 METADATA_CONFIG = "susano-ai/config"
 METADATA_RUN = "susano-ai/run"
 ATTACHMENT_CONFIG = "config.json"
 PROFILE = "susano-ai"
+# Gap markers: what the recorder lost (susano_ai.record.Gap), docs/recording.md.
+TOPIC_GAP = "/recording/gap"
 # Chunks are closed by the periodic flush; this only caps a chunk when data arrives very fast.
 CHUNK_SIZE = 4 * 1024 * 1024
 
@@ -77,12 +88,18 @@ def recording_path(settings: RecordingSettings, now: datetime, label: str = "") 
 
 @dataclass(frozen=True, slots=True)
 class RecorderStats:
-    """A snapshot of the recorder. ``written`` messages are in the file (maybe not yet flushed);
-    ``flushed`` of them were on disk (fsync'd) at the last flush; ``dropped`` were never queued
-    (queue full, or recorder closed); ``bytes`` is the file size at the last flush;
-    ``last_flush_ns`` is ``time.monotonic_ns()`` at the last flush (0: none yet);
-    ``bad_records`` could not be encoded (skipped; ``last_bad`` says why); ``error`` is the first
-    write error, after which nothing more is written."""
+    """A snapshot of the recorder. ``written`` messages were handed to the MCAP writer;
+    ``flushed`` of them were on disk (fsync'd) at the last flush; ``bytes`` is the file size at
+    the last flush; ``last_flush_ns`` is ``time.monotonic_ns()`` at the last flush (0: none yet).
+
+    Losses: ``dropped`` items (``dropped_ticks`` + ``dropped_datagrams``) never reached the
+    file, for any reason: the queue was full (``queue_full``), the file could not be written
+    (``write_failed``: discarded while it failed, or written but never flushed when it still
+    failed at close), or the recorder was closed; ``dropped_bytes`` are the payload bytes of the
+    dropped datagrams. ``bad_records`` could not be encoded (skipped; ``last_bad`` says why).
+    ``write_errors`` counts failed writes (the first and every retry), ``failing`` is true while
+    the file cannot be written, ``error`` is the first write error and ``last_error`` the latest.
+    ``gaps`` gap markers were written to the file (channel /recording/gap)."""
 
     path: str
     written: int = 0
@@ -90,6 +107,9 @@ class RecorderStats:
     dropped: int = 0
     dropped_ticks: int = 0
     dropped_datagrams: int = 0
+    dropped_bytes: int = 0
+    queue_full: int = 0
+    write_failed: int = 0
     queued: int = 0
     bytes: int = 0
     flushes: int = 0
@@ -97,7 +117,38 @@ class RecorderStats:
     scenes: int = 0
     bad_records: int = 0
     last_bad: str = ""
+    write_errors: int = 0
+    failing: bool = False
     error: str = ""
+    last_error: str = ""
+    gaps: int = 0
+
+    def counts(self) -> dict[str, int]:
+        """The loss counters as the tick record's ``counts`` carry them (``record_*``)."""
+        return {
+            "record_dropped": self.dropped,
+            "record_dropped_ticks": self.dropped_ticks,
+            "record_dropped_datagrams": self.dropped_datagrams,
+            "record_dropped_bytes": self.dropped_bytes,
+            "record_queue_full": self.queue_full,
+            "record_write_failed": self.write_failed,
+            "record_write_errors": self.write_errors,
+            "record_bad_records": self.bad_records,
+            "record_gaps": self.gaps,
+        }
+
+    def status(self) -> dict[str, Any]:
+        """What ``susano-ai status`` shows of the recording."""
+        return {
+            "path": self.path,
+            "written": self.written,
+            "flushed": self.flushed,
+            "queued": self.queued,
+            "failing": self.failing,
+            "error": self.error,
+            "last_error": self.last_error,
+            **{k.removeprefix("record_"): v for k, v in self.counts().items()},
+        }
 
 
 class TickRecorder(Protocol):
@@ -143,8 +194,221 @@ class NullRecorder:
         return RecorderStats(path="")
 
 
+# ---------------------------------------------------------------------------------------------
+# The queue's items and the loss accounting
+
+
 _STOP = object()
-_FLUSH = object()
+
+
+class _Flush:
+    """A flush request; ``done`` (if any) is set once the writer thread has flushed."""
+
+    __slots__ = ("done",)
+
+    def __init__(self, done: threading.Event | None = None) -> None:
+        self.done = done
+
+
+class _Tick:
+    """A tick record, with the queue losses since the previous queued tick (the loop's side)."""
+
+    __slots__ = ("gap", "rec")
+
+    def __init__(self, rec: TickRecord, gap: RecordingGap | None) -> None:
+        self.rec = rec
+        self.gap = gap
+
+
+_QUEUE_FULL = "queue_full"
+_WRITE_FAILED = "write_failed"
+_UNENCODABLE = "unencodable"
+_CLOSED = "closed"
+
+
+class _Losses:
+    """Lost items since the last gap marker: counts, time span, first and last tick index."""
+
+    __slots__ = (
+        "datagram_bytes",
+        "datagrams",
+        "error",
+        "first_tick",
+        "last_tick",
+        "queue_full",
+        "t_first_ns",
+        "t_last_ns",
+        "ticks",
+        "unencodable",
+        "write_failed",
+    )
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.t_first_ns: int | None = None
+        self.t_last_ns = 0
+        self.ticks = 0
+        self.datagrams = 0
+        self.datagram_bytes = 0
+        self.first_tick = -1
+        self.last_tick = -1
+        self.queue_full = 0
+        self.write_failed = 0
+        self.unencodable = 0
+        self.error = ""
+
+    def __bool__(self) -> bool:
+        return self.t_first_ns is not None
+
+    def add(self, cause: str, t_ns: int, tick: int | None = None, nbytes: int = 0) -> None:
+        self.t_first_ns = t_ns if self.t_first_ns is None else min(self.t_first_ns, t_ns)
+        self.t_last_ns = max(self.t_last_ns, t_ns) if self.ticks or self.datagrams else t_ns
+        if tick is not None:
+            self.ticks += 1
+            self.first_tick = tick if self.first_tick < 0 else min(self.first_tick, tick)
+            self.last_tick = max(self.last_tick, tick)
+        else:
+            self.datagrams += 1
+            self.datagram_bytes += nbytes
+        if cause == _QUEUE_FULL:
+            self.queue_full += 1
+        elif cause == _WRITE_FAILED:
+            self.write_failed += 1
+        elif cause == _UNENCODABLE:
+            self.unencodable += 1
+
+    def merge(self, gap: RecordingGap) -> None:
+        if not gap.items:
+            return
+        first = gap.t_first_ns if self.t_first_ns is None else min(self.t_first_ns, gap.t_first_ns)
+        self.t_last_ns = max(self.t_last_ns, gap.t_last_ns) if self else gap.t_last_ns
+        self.t_first_ns = first
+        if gap.ticks:
+            self.first_tick = (
+                gap.first_tick if self.first_tick < 0 else min(self.first_tick, gap.first_tick)
+            )
+            self.last_tick = max(self.last_tick, gap.last_tick)
+        self.ticks += gap.ticks
+        self.datagrams += gap.datagrams
+        self.datagram_bytes += gap.datagram_bytes
+        self.queue_full += gap.queue_full
+        self.write_failed += gap.write_failed
+        self.unencodable += gap.unencodable
+        self.error = self.error or gap.error
+
+    def take(self) -> RecordingGap | None:
+        """The losses as a gap marker (None: nothing lost), and start again from nothing."""
+        if self.t_first_ns is None:
+            return None
+        gap = RecordingGap(
+            t_first_ns=self.t_first_ns,
+            t_last_ns=self.t_last_ns,
+            ticks=self.ticks,
+            datagrams=self.datagrams,
+            datagram_bytes=self.datagram_bytes,
+            first_tick=self.first_tick,
+            last_tick=self.last_tick,
+            queue_full=self.queue_full,
+            write_failed=self.write_failed,
+            unencodable=self.unencodable,
+            error=self.error if self.write_failed else "",
+        )
+        self.clear()
+        return gap
+
+
+def _item_facts(item: Any) -> tuple[int, int | None, int]:
+    """(time, tick index or None for a datagram, payload bytes) of a queued record."""
+    if isinstance(item, _Tick):
+        return item.rec.t_ns, item.rec.tick, 0
+    _, t_ns, data, _ = item
+    return t_ns, None, len(data) if isinstance(data, bytes | bytearray) else 0
+
+
+# ---------------------------------------------------------------------------------------------
+# The file
+
+
+COMMIT_BYTES = 1 << 20  # between flushes, MCAP output is written to the file once this much waits
+
+
+class _FileSink:
+    """The MCAP writer's output: bytes wait in memory and reach the file in whole pieces.
+
+    ``mcap.writer.Writer`` writes whole records; :meth:`commit` appends everything written since
+    the last commit to the file (and ``fsync``s it when asked). When that fails (a full disk, an
+    I/O error), the file is cut back to where the last good commit ended, so it always ends on a
+    record boundary and stays readable up to there, and the bytes are kept for the next try: the
+    MCAP writer never sees the error, its offsets stay right, and when the disk has room again
+    the same bytes land where they belong. Only the writer thread uses it."""
+
+    def __init__(self, fh: IO[bytes]) -> None:
+        self._fh = fh
+        self._pending = bytearray()
+        self._pos = fh.tell()  # the MCAP writer's position: committed plus pending
+        self.committed = self._pos  # the file's good length
+        self.broken = False  # the file could not even be cut back: never written again
+
+    # -- what mcap.writer.Writer calls -------------------------------------------------------
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        self._pending += data
+        self._pos += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        return None  # the recorder commits (and fsyncs) when it decides
+
+    # -- the recorder's side -----------------------------------------------------------------
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def commit(self, sync: bool) -> None:
+        """Append the pending bytes and ``fsync`` if ``sync``; raises OSError when it fails (the
+        file is then back at its last good length, the bytes still pending)."""
+        if self.broken:
+            raise OSError("the recording file could not be cut back after a failed write")
+        view = memoryview(self._pending)
+        done = 0
+        try:
+            while done < len(view):
+                n = self._fh.write(view[done:])
+                if not n:
+                    raise OSError(errno.ENOSPC, "the file took no more bytes")
+                done += n
+            if sync:
+                os.fsync(self._fh.fileno())
+        except OSError:
+            view.release()
+            self._cut_back()
+            raise
+        view.release()
+        self.committed += done
+        del self._pending[:done]
+
+    def _cut_back(self) -> None:
+        try:
+            self._fh.truncate(self.committed)
+            self._fh.seek(self.committed)
+        except OSError:
+            self.broken = True
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _open_exclusive(path: Path) -> IO[bytes]:
+    return open(path, "xb", buffering=0)
+
+
+FileOpener = Callable[[Path], IO[bytes]]
 
 
 class _Channels:
@@ -155,6 +419,7 @@ class _Channels:
         tick_schema = register_schema(writer, pb.TickRecord)
         dgram_schema = register_schema(writer, pb.Datagram)
         scene_schema = register_schema(writer, SceneUpdate)
+        gap_schema = register_schema(writer, pb.Gap)
         enc = MessageEncoding.Protobuf
         self.ids: dict[str, int] = {
             TOPIC_TICK: writer.register_channel(TOPIC_TICK, enc, tick_schema),
@@ -162,6 +427,7 @@ class _Channels:
             TOPIC_REFEREE: writer.register_channel(TOPIC_REFEREE, enc, dgram_schema),
             TOPIC_CONTROL: writer.register_channel(TOPIC_CONTROL, enc, dgram_schema),
             TOPIC_SCENE: writer.register_channel(TOPIC_SCENE, enc, scene_schema),
+            TOPIC_GAP: writer.register_channel(TOPIC_GAP, enc, gap_schema),
         }
         self.sequence: dict[str, int] = dict.fromkeys(self.ids, 0)
 
@@ -177,6 +443,10 @@ class _Channels:
         )
 
 
+# ---------------------------------------------------------------------------------------------
+# The recorder
+
+
 class Recorder:
     """Writes one MCAP file at ``path`` (which must not exist yet).
 
@@ -185,7 +455,12 @@ class Recorder:
     start times and host name. ``clock`` (the service's injected clock) dates the attachment and
     is written as ``start_clock_ns`` so clock times can be related to wall time.
     ``block=True`` is for offline writers (replay): a full queue makes them wait for the writer
-    thread instead of dropping; the live daemon never blocks.
+    thread instead of dropping; the live daemon never blocks. ``open_file`` creates the file
+    (default: ``open(path, "xb", buffering=0)``); a test may hand in a file that fails.
+
+    The queue holds ``recording.queue_size`` items; datagrams may fill only
+    ``recording.datagram_share`` of it, so a flood of datagrams is dropped (and counted) first
+    and the rest stays free for the tick records.
     """
 
     def __init__(
@@ -197,6 +472,7 @@ class Recorder:
         clock: Clock | None = None,
         label: str = "",
         block: bool = False,
+        open_file: FileOpener = _open_exclusive,
     ) -> None:
         self.path = Path(path)
         self._block = block
@@ -205,41 +481,64 @@ class Recorder:
         self._config = dict(config) if config is not None else {}
         self._clock = clock
         self._label = label
+        self._open_file = open_file
         self._queue: queue.Queue[Any] = queue.Queue(maxsize=settings.queue_size)
+        self._datagram_limit = max(1, int(settings.queue_size * settings.datagram_share))
+        # Datagrams queued = in - out; each counter is written by one thread only (no lock).
+        self._datagrams_in = 0
+        self._datagrams_out = 0
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
-        self._file: IO[bytes] | None = None
+        self._sink: _FileSink | None = None
         self._channels: _Channels | None = None
         self._closed = False
         self._scene_period_ns = int(1e9 / settings.scene_hz) if settings.scene_hz > 0 else 0
         self._last_scene_ns: int | None = None
-        # Counters: the drop counters are written by producers (under the lock), the rest only by
-        # the writer thread; stats() reads them all.
+        # The loop's side: queue losses since the last queued tick (only the producer touches
+        # it, under the lock so that a tick takes it atomically).
+        self._queue_losses = _Losses()
+        # The writer thread's side: write failures and unencodable items since the last marker.
+        self._write_losses = _Losses()
+        # Loss totals (both sides, under the lock); the rest only by the writer thread.
         self._dropped_ticks = 0
         self._dropped_datagrams = 0
+        self._dropped_bytes = 0
+        self._queue_full = 0
+        self._write_failed = 0
+        self._losing = False  # a loss episode is going on (warned once, ended at a clean flush)
+        self._dropped_at_flush = 0
         self._written = 0
         self._flushed = 0
         self._bytes = 0
         self._flushes = 0
         self._last_flush_ns = 0
         self._scenes = 0
+        self._gaps = 0
         self._bad_records = 0
         self._last_bad = ""
+        self._write_errors = 0
+        self._failing = False
         self._error = ""
+        self._last_error = ""
+        # Messages handed to the MCAP writer since the last good commit (lost if it never lands).
+        self._uncommitted_ticks = 0
+        self._uncommitted_datagrams = 0
 
     # -- the loop's side ---------------------------------------------------------------------
 
     def start(self) -> None:
         """Create the file, write header, metadata and schemas, and start the writer thread.
 
-        Raises OSError when the file cannot be created (e.g. it exists, or no permission)."""
+        Raises OSError when the file cannot be created or its header not written (e.g. it
+        exists, no permission, a full disk); a file it created is removed again then."""
         if self._thread is not None or self._closed:
             raise RuntimeError("a Recorder is started once")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(self.path, "xb")  # noqa: SIM115 - closed by the writer thread
+        fh = self._open_file(self.path)
         try:
+            sink = _FileSink(fh)
             writer = McapWriter(
-                fh,
+                cast(IO[Any], sink),
                 chunk_size=CHUNK_SIZE,
                 compression=_COMPRESSION[self._settings.compression],
             )
@@ -247,13 +546,15 @@ class Recorder:
             self._write_header_records(writer)
             self._channels = _Channels(writer)
             writer.flush()  # type: ignore[no-untyped-call]
-            fh.flush()
-            os.fsync(fh.fileno())
-            self._bytes = fh.tell()
+            sink.commit(sync=True)
+            self._bytes = sink.committed
         except BaseException:
+            self._channels = None
             fh.close()
+            with contextlib.suppress(OSError):
+                self.path.unlink()
             raise
-        self._file = fh
+        self._sink = sink
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()
         _lower_priority(self._thread)
@@ -266,27 +567,40 @@ class Recorder:
     def record_tick(self, rec: TickRecord) -> bool:
         """Queue one tick record; False (and counted) when it was dropped. Never blocks."""
         if self._closed:
-            self._count_drop(tick=True)
+            self._count_drop(_CLOSED, rec.t_ns, rec.tick)
             return False
+        with self._lock:
+            gap = self._queue_losses.take()
         try:
-            self._queue.put(rec, block=self._block, timeout=self._put_timeout)
+            self._queue.put(_Tick(rec, gap), block=self._block, timeout=self._put_timeout)
         except queue.Full:
-            self._count_drop(tick=True)
+            with self._lock:
+                if gap is not None:
+                    self._queue_losses.merge(gap)
+            self._count_drop(_QUEUE_FULL, rec.t_ns, rec.tick)
             return False
         return True
 
     def record_datagram(self, topic: str, t_recv_ns: int, data: bytes, source: str = "") -> bool:
-        """Queue one raw datagram for ``topic`` (/vision/raw or /referee/raw). Never blocks."""
+        """Queue one raw datagram for ``topic`` (/vision/raw, /referee/raw, /control/raw); False
+        (and counted) when it was dropped: the datagrams' share of the queue is full. Never
+        blocks."""
         if topic not in DATAGRAM_TOPICS:
             raise ValueError(f"not a datagram topic: {topic!r} (use one of {DATAGRAM_TOPICS})")
+        nbytes = len(data) if isinstance(data, bytes | bytearray) else 0
         if self._closed:
-            self._count_drop(tick=False)
+            self._count_drop(_CLOSED, t_recv_ns, None, nbytes)
+            return False
+        queued = self._datagrams_in - self._datagrams_out
+        if not self._block and queued >= self._datagram_limit:
+            self._count_drop(_QUEUE_FULL, t_recv_ns, None, nbytes)
             return False
         try:
             self._queue.put((topic, t_recv_ns, data, source), self._block, self._put_timeout)
         except queue.Full:
-            self._count_drop(tick=False)
+            self._count_drop(_QUEUE_FULL, t_recv_ns, None, nbytes)
             return False
+        self._datagrams_in += 1
         return True
 
     def request_flush(self) -> bool:
@@ -295,10 +609,22 @@ class Recorder:
         if self._closed:
             return False
         try:
-            self._queue.put_nowait(_FLUSH)
+            self._queue.put_nowait(_Flush())
         except queue.Full:
             return False
         return True
+
+    def sync(self, timeout_s: float = 30.0) -> bool:
+        """Flush everything queued so far and wait until the writer thread has done it (blocks:
+        for tests and offline tools, never the tick loop). True when the file was written."""
+        if self._closed or self._thread is None:
+            return False
+        done = threading.Event()
+        try:
+            self._queue.put(_Flush(done), timeout=timeout_s)
+        except queue.Full:
+            return False
+        return done.wait(timeout_s) and not self._failing
 
     def close(self, timeout_s: float = 30.0) -> None:
         """Write everything queued, finish the file (summary and indexes), close it. Idempotent.
@@ -320,9 +646,18 @@ class Recorder:
                     break
         thread.join(max(0.0, deadline - time.monotonic()))
 
+    def discard(self) -> None:
+        """Close and delete the file this recorder created: for a start that failed before its
+        first tick, so that no empty recording is left behind."""
+        self.close()
+        if self._thread is not None:
+            with contextlib.suppress(FileNotFoundError):
+                self.path.unlink()
+
     def stats(self) -> RecorderStats:
         with self._lock:
-            dt, dd = self._dropped_ticks, self._dropped_datagrams
+            dt, dd, db = self._dropped_ticks, self._dropped_datagrams, self._dropped_bytes
+            qf, wf = self._queue_full, self._write_failed
         return RecorderStats(
             path=str(self.path),
             written=self._written,
@@ -330,6 +665,9 @@ class Recorder:
             dropped=dt + dd,
             dropped_ticks=dt,
             dropped_datagrams=dd,
+            dropped_bytes=db,
+            queue_full=qf,
+            write_failed=wf,
             queued=self._queue.qsize(),
             bytes=self._bytes,
             flushes=self._flushes,
@@ -337,15 +675,37 @@ class Recorder:
             scenes=self._scenes,
             bad_records=self._bad_records,
             last_bad=self._last_bad,
+            write_errors=self._write_errors,
+            failing=self._failing,
             error=self._error,
+            last_error=self._last_error,
+            gaps=self._gaps,
         )
 
-    def _count_drop(self, tick: bool) -> None:
+    def _count_drop(self, cause: str, t_ns: int, tick: int | None, nbytes: int = 0) -> None:
+        """A drop on the loop's side (queue full, closed): counted, and remembered for the next
+        gap marker (a queue-full one; after close nothing more is written)."""
         with self._lock:
-            if tick:
-                self._dropped_ticks += 1
-            else:
-                self._dropped_datagrams += 1
+            if cause == _QUEUE_FULL:
+                self._queue_losses.add(cause, t_ns, tick, nbytes)
+            first = self._add_drop(cause, tick is not None, nbytes)
+        if first:
+            _warn_losses(self, cause)
+
+    def _add_drop(self, cause: str, tick: bool, nbytes: int) -> bool:
+        """Count one dropped item (caller holds the lock); True when a loss episode begins."""
+        if tick:
+            self._dropped_ticks += 1
+        else:
+            self._dropped_datagrams += 1
+            self._dropped_bytes += nbytes
+        if cause == _QUEUE_FULL:
+            self._queue_full += 1
+        elif cause == _WRITE_FAILED:
+            self._write_failed += 1
+        first = not self._losing
+        self._losing = True
+        return first
 
     # -- the writer thread -------------------------------------------------------------------
 
@@ -380,6 +740,8 @@ class Recorder:
         flush_s = self._settings.flush_s
         deadline: float | None = None  # when the oldest unflushed message must be on disk
         while True:
+            if deadline is None and self._failing:
+                deadline = time.monotonic() + flush_s  # the next try at a failed file
             timeout = None if deadline is None else max(0.0, deadline - time.monotonic())
             try:
                 item = self._queue.get(timeout=timeout)
@@ -387,9 +749,13 @@ class Recorder:
                 item = None
             if item is _STOP:
                 break
-            if item is _FLUSH:
+            if isinstance(item, tuple):
+                self._datagrams_out += 1
+            if isinstance(item, _Flush):
                 self._flush()
                 deadline = None
+                if item.done is not None:
+                    item.done.set()
                 continue
             if item is not None and self._write_item(item) and deadline is None:
                 deadline = time.monotonic() + flush_s
@@ -399,29 +765,57 @@ class Recorder:
         self._finish()
 
     def _write_item(self, item: Any) -> bool:
+        """Encode and write one queued item; False when nothing was written."""
         channels = self._channels
-        if channels is None or self._error:
-            return False  # a failed file: keep draining so producers never block
+        if channels is None or self._failing:
+            self._lose(item, _WRITE_FAILED)  # a failed file: drain, count, retry at the flush
+            return False
+        is_tick = isinstance(item, _Tick)
         try:  # encoding: a bad record is counted and skipped, the recording goes on
-            if isinstance(item, TickRecord):
-                topic, t_ns = TOPIC_TICK, item.t_ns
-                data = tick_to_proto(item).SerializeToString()
+            if isinstance(item, _Tick):
+                topic, t_ns = TOPIC_TICK, item.rec.t_ns
+                data = tick_to_proto(item.rec).SerializeToString()
             else:
                 topic, t_ns, payload, source = item
                 data = datagram_to_proto(t_ns, payload, source).SerializeToString()
         except Exception as exc:
             self._bad_records += 1
             self._last_bad = f"{type(exc).__name__}: {exc}"
+            self._lose(item, _UNENCODABLE)
             return False
-        try:  # writing: a disk error ends the file (drained and counted from here on)
-            channels.write(topic, t_ns, data)
-            self._written += 1
-            if isinstance(item, TickRecord):
-                self._maybe_scene(channels, item)
-        except Exception as exc:
-            self._fail(exc)
-            return False
+        if isinstance(item, _Tick) and item.gap is not None:
+            self._write_losses.merge(item.gap)
+        self._write_gap(channels)  # the losses before this tick, just before it
+        channels.write(topic, t_ns, data)
+        self._written += 1
+        if is_tick:
+            self._uncommitted_ticks += 1
+            assert isinstance(item, _Tick)
+            self._maybe_scene(channels, item.rec)
+        else:
+            self._uncommitted_datagrams += 1
+        sink = self._sink
+        if sink is not None and sink.pending >= COMMIT_BYTES:
+            self._commit(sync=False)
         return True
+
+    def _lose(self, item: Any, cause: str) -> None:
+        t_ns, tick, nbytes = _item_facts(item)
+        if isinstance(item, _Tick) and item.gap is not None:
+            self._write_losses.merge(item.gap)
+        self._write_losses.add(cause, t_ns, tick, nbytes)
+        if cause == _WRITE_FAILED:
+            self._write_losses.error = self._write_losses.error or self._last_error
+            with self._lock:
+                self._add_drop(cause, tick is not None, nbytes)
+
+    def _write_gap(self, channels: _Channels) -> None:
+        gap = self._write_losses.take()
+        if gap is None:
+            return
+        channels.write(TOPIC_GAP, gap.t_first_ns, gap_to_proto(gap).SerializeToString())
+        self._written += 1
+        self._gaps += 1
 
     def _maybe_scene(self, channels: _Channels, rec: TickRecord) -> None:
         if self._scene_period_ns <= 0 or rec.world is None:
@@ -440,47 +834,108 @@ class Recorder:
         self._written += 1
         self._scenes += 1
 
-    def _flush(self) -> None:
-        if self._channels is None or self._file is None or self._error:
-            return
+    def _commit(self, sync: bool) -> bool:
+        """Put the MCAP writer's output in the file (see :class:`_FileSink`); a failure is
+        counted and turns the recorder to failing, a success after failures turns it back."""
+        sink = self._sink
+        if sink is None:
+            return False
         try:
-            self._channels.writer.flush()  # type: ignore[no-untyped-call]  # ends the chunk
-            self._file.flush()
-            os.fsync(self._file.fileno())
-        except Exception as exc:
-            self._fail(exc)
+            sink.commit(sync)
+        except OSError as exc:
+            self._write_errors += 1
+            self._last_error = f"{type(exc).__name__}: {exc}"
+            self._error = self._error or self._last_error
+            if not self._failing:
+                self._failing = True
+                log.warning(
+                    "recording: the file cannot be written; dropping (counted) until it can",
+                    path=str(self.path),
+                    error=self._last_error,
+                )
+            return False
+        self._bytes = sink.committed
+        self._uncommitted_ticks = self._uncommitted_datagrams = 0
+        if self._failing:
+            self._failing = False
+            log.info("recording: writing again", path=str(self.path), **self._loss_totals())
+        return True
+
+    def _flush(self) -> None:
+        """End the chunk, write and fsync; while the file fails, this is the next try. The gap
+        marker of what was lost meanwhile is the first thing written after it works again."""
+        channels = self._channels
+        if channels is None:
             return
-        self._bytes = self._file.tell()
+        channels.writer.flush()  # type: ignore[no-untyped-call]  # ends the chunk
+        if not self._commit(sync=True):
+            return
+        if self._write_losses:
+            self._write_gap(channels)
+            channels.writer.flush()  # type: ignore[no-untyped-call]
+            if not self._commit(sync=True):
+                return
         self._flushed = self._written
         self._flushes += 1
         self._last_flush_ns = time.monotonic_ns()
+        self._end_loss_episode()
+
+    def _end_loss_episode(self) -> None:
+        with self._lock:
+            dropped = self._dropped_ticks + self._dropped_datagrams
+            ended = self._losing and dropped == self._dropped_at_flush
+            if ended:
+                self._losing = False
+            self._dropped_at_flush = dropped
+        if ended:
+            log.info("recording: no more losses", path=str(self.path), **self._loss_totals())
+
+    def _loss_totals(self) -> dict[str, int]:
+        return self.stats().counts()
 
     def _finish(self) -> None:
-        fh, channels = self._file, self._channels
+        sink, channels = self._sink, self._channels
         self._channels = None
-        self._file = None
-        if fh is None:
+        if sink is None or channels is None:
             return
         try:
-            if channels is not None and not self._error:
+            with self._lock:
+                queue_gap = self._queue_losses.take()  # datagrams dropped after the last tick
+            if queue_gap is not None:
+                self._write_losses.merge(queue_gap)
+            if self._failing:  # one last try: the disk may have room again
+                channels.writer.flush()  # type: ignore[no-untyped-call]
+                self._commit(sync=True)
+            if not self._failing:
+                self._write_gap(channels)
                 channels.writer.finish()  # type: ignore[no-untyped-call]
-                fh.flush()
-                os.fsync(fh.fileno())
-                self._bytes = fh.tell()
-                self._flushed = self._written
-                self._flushes += 1
-                self._last_flush_ns = time.monotonic_ns()
-        except Exception as exc:
-            self._fail(exc)
+                if self._commit(sync=True):
+                    self._flushed = self._written
+                    self._flushes += 1
+                    self._last_flush_ns = time.monotonic_ns()
+            if self._failing:  # handed to the MCAP writer, never in the file: lost as well
+                with self._lock:
+                    self._dropped_ticks += self._uncommitted_ticks
+                    self._dropped_datagrams += self._uncommitted_datagrams
+                    self._write_failed += self._uncommitted_ticks + self._uncommitted_datagrams
+                self._uncommitted_ticks = self._uncommitted_datagrams = 0
         finally:
+            self._sink = None
             try:
-                fh.close()
+                sink.close()
             except OSError as exc:
-                self._fail(exc)
+                self._write_errors += 1
+                self._last_error = f"{type(exc).__name__}: {exc}"
+                self._error = self._error or self._last_error
 
-    def _fail(self, exc: BaseException) -> None:
-        if not self._error:
-            self._error = f"{type(exc).__name__}: {exc}"
+
+def _warn_losses(recorder: Recorder, cause: str) -> None:
+    """The first loss of an episode (the loop's side): one warning, never one per item."""
+    log.warning(
+        "recording: dropping items (counted: record_dropped)",
+        path=str(recorder.path),
+        cause=cause,
+    )
 
 
 def open_recorder(

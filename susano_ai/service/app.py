@@ -14,7 +14,7 @@ from ..clock import MonotonicClock
 from ..config import Config, ConfigError
 from ..logs import configure_logging
 from ..radio.backends import make_link
-from ..recording.writer import open_recorder
+from ..recording.writer import Recorder, open_recorder
 from ..scenario import find_scenario
 from ..tick.record import TickRecord
 from ..tick.script import ScenarioScript
@@ -22,6 +22,7 @@ from ..units import us_to_ns
 from .control import default_socket_path
 from .daemon import Daemon
 from .edges import Edges, multicast_source
+from .preflight import check_interfaces
 from .scheduler import SpinWaiter
 
 log = structlog.get_logger("app")
@@ -43,9 +44,13 @@ def build_edges(cfg: Config, label: str = "") -> Edges:
         waiter=SpinWaiter(us_to_ns(cfg.tick.spin_us)),
         link=make_link(cfg.radio, cfg.team.color),
         recorder=open_recorder(cfg.recording, cfg.to_dict(), label=label, clock=clock),
-        vision=multicast_source("vision", v.group, v.port, v.interface, clock, v.queue_size),
+        vision=multicast_source(
+            "vision", v.group, v.port, v.interface, clock, v.queue_size, sources=v.sources
+        ),
         referee=(
-            multicast_source("referee", r.group, r.port, r.interface, clock, REFEREE_QUEUE)
+            multicast_source(
+                "referee", r.group, r.port, r.interface, clock, REFEREE_QUEUE, sources=r.sources
+            )
             if r.enabled
             else None
         ),
@@ -68,11 +73,12 @@ async def serve(
     if cfg.goals.source == "scenario" and not name:
         raise ConfigError("goals.source is 'scenario' but goals.scenario names no scenario")
     script = ScenarioScript(find_scenario(name)) if name else None
+    check_interfaces(cfg)
     edges = build_edges(cfg, label)
-    edges.recorder.start()
+    daemon = Daemon(cfg, edges, script=script, on_tick=on_tick)
+    edges.recorder.start()  # the file is created only once everything else is in place
     where = str(getattr(edges.recorder, "path", "")) or "(recording disabled)"
     log.info("recording", path=where)
-    daemon = Daemon(cfg, edges, script=script, on_tick=on_tick)
     if started is not None:
         started(daemon, where)
     loop = asyncio.get_running_loop()
@@ -80,6 +86,11 @@ async def serve(
     t0 = time.monotonic()
     try:
         return await daemon.run()
+    except Exception:
+        if daemon.last_record is None and isinstance(edges.recorder, Recorder):
+            edges.recorder.discard()  # the start failed before the first tick: no empty file
+            where = "(none: the start failed)"
+        raise
     finally:
         if timer is not None:
             timer.cancel()

@@ -20,6 +20,7 @@ from typing import Any
 import structlog
 
 from ..config import Config
+from ..datagram import Datagram
 from ..signals import stop_on_signals
 from ..stats import percentile
 from ..tick.core import TickCore, TickInputs, TickOutput, run_tick
@@ -28,7 +29,7 @@ from ..tick.record import LinkStatus, TickRecord
 from ..tick.script import ScenarioScript
 from ..units import ms_to_ns
 from .control import ControlServer
-from .edges import DatagramSource, Edges, SourceOpener
+from .edges import SOURCE_COUNTERS, DatagramSource, Edges, SourceOpener
 from .gcpace import GcPacer
 from .scheduler import TickScheduler, TickTiming
 
@@ -73,6 +74,7 @@ class Daemon:
             ms_to_ns(cfg.tick.period_ms), edges.clock, edges.waiter, between_ticks=self.gc.collect
         )
         self._sources: dict[str, DatagramSource | None] = {"vision": None, "referee": None}
+        self._source_counts: dict[str, dict[str, int]] = {}  # each source's last counters
         # A scenario's targets enter as goto commands (the first at the first tick, the rest as
         # the script advances), so they are recorded on the control channel and a replay
         # applies them exactly as the run did.
@@ -84,6 +86,7 @@ class Daemon:
         self._last_status_ns = 0
         self.stats = DaemonStats()
         self.last_record: TickRecord | None = None
+        self.control: ControlServer | None = None  # the control socket server, once started
 
     # -----------------------------------------------------------------------------------------
 
@@ -100,7 +103,9 @@ class Daemon:
             try:
                 control = None
                 if self.edges.control_path is not None:
-                    control = ControlServer(self.edges.control_path, self.submit, self.status)
+                    control = self.control = ControlServer(
+                        self.edges.control_path, self.submit, self.status, self.cfg.control
+                    )
                     await control.start()
                     log.info("control socket", path=str(self.edges.control_path))
                 try:
@@ -148,6 +153,8 @@ class Daemon:
             "robots": [r.id for r in rec.world.own] if rec and rec.world else [],
             "edges": {k: v.state for k, v in self.stats.edges.items()},
             "halted": self.core.goals.halted,
+            "control": self.control.stats.to_dict() if self.control is not None else {},
+            "recording": self._recorder.stats().status(),
         }
 
     # -----------------------------------------------------------------------------------------
@@ -155,7 +162,7 @@ class Daemon:
     async def _tick(self, timing: TickTiming) -> bool:
         now = timing.start_ns
         stopping = self._stop.is_set()
-        vision, referee = (self._drain(name) for name in ("vision", "referee"))
+        vision, referee = (self._drain(name, now) for name in ("vision", "referee"))
         control, self._control = self._control, []
         inputs = TickInputs(vision=vision, referee=referee, control=control)
         out, record = run_tick(
@@ -182,6 +189,12 @@ class Daemon:
             self._on_tick_hook(record)
         for error in out.new_errors:
             log.error("tick error", error=error, tick=timing.index)
+        for event in out.events:  # each safety condition's start and end, once
+            robot = {"robot": event.robot} if event.robot >= 0 else {}
+            if event.entered:
+                log.warning("safety on", condition=event.condition, tick=timing.index, **robot)
+            else:
+                log.info("safety off", condition=event.condition, tick=timing.index, **robot)
         self.stats.ticks += 1
         if now - self._last_status_ns >= 1_000_000_000:
             self._last_status_ns = now
@@ -192,9 +205,9 @@ class Daemon:
             return self._stopping_ticks < self.cfg.safety.stop_ticks_on_exit
         return True
 
-    def _drain(self, name: str) -> list[tuple[int, bytes]]:
+    def _drain(self, name: str, now: int) -> list[Datagram]:
         source = self._sources[name]
-        return source.drain() if source is not None else []
+        return source.drain(now) if source is not None else []
 
     def _send(self, out: TickOutput) -> LinkStatus:
         self._link.send(out.commands, out.frames, out.t_ns)
@@ -202,16 +215,33 @@ class Daemon:
 
     def _counts(self) -> dict[str, int]:
         sched = self.scheduler.stats
-        vision = self._sources["vision"]
         return {
             **{f"edge.{k}.restarts": v.restarts for k, v in self.stats.edges.items()},
+            **self._source_counters(),
             "late_ticks": sched.late,
             "missed_ticks": sched.missed,
             "overruns": sched.overruns,
-            "vision_queue_dropped": vision.dropped if vision is not None else 0,
+            "squeezed_ticks": sched.squeezed,
             "gc_collections": sum(self.gc.stats.collections),
             "gc_pause_max_us": self.gc.stats.pause_ns_max // 1000,
+            **(self.control.counts() if self.control is not None else {}),
+            **self._recorder.stats().counts(),  # record_dropped, record_write_errors...
         }
+
+    def _source_counters(self) -> dict[str, int]:
+        """``vision.received``, ``vision.kernel_dropped``, ``referee.queue_dropped``...: each
+        configured source's running counters; while a source is down, its last ones."""
+        out: dict[str, int] = {}
+        openers = {"vision": self.edges.vision, "referee": self.edges.referee}
+        for name, opener in openers.items():
+            if opener is None:
+                continue
+            source = self._sources[name]
+            if source is not None:
+                self._source_counts[name] = dict(source.counters())
+            last = self._source_counts.get(name) or dict.fromkeys(SOURCE_COUNTERS, 0)
+            out.update({f"{name}.{key}": value for key, value in last.items()})
+        return out
 
     def _log_status(self, rec: TickRecord) -> None:
         s = self.scheduler.stats

@@ -1,15 +1,16 @@
 """The daemon's edges as small interfaces, and the bundle the composition root injects.
 
-A :class:`DatagramSource` is a supervised stream of ``(t_recv_ns, bytes)`` datagrams (vision,
-referee): opened by a :data:`SourceOpener`, drained once per tick, ``run()`` until it is closed
-(or raises when it fails, and the daemon opens it again). The live one is the multicast receiver
+A :class:`DatagramSource` is a supervised stream of ``(t_recv_ns, data, sender)`` datagrams
+(vision, referee): opened by a :data:`SourceOpener`, drained once per tick, ``run()`` until it is
+closed (or raises when it fails, and the daemon opens it again), with running counters the daemon
+puts in every tick record. The live one is the multicast receiver
 (:mod:`susano_ai.vision.multicast`); tests plug in fakes. The radio link, the recorder, the clock
 and the tick waiter have their own small protocols; :class:`Edges` carries one of each.
 """
 
 from __future__ import annotations
 
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -19,20 +20,26 @@ import structlog
 from ..clock import Clock
 from ..radio.base import RadioLink
 from ..recording.writer import TickRecorder
-from ..vision.multicast import Datagram, DatagramReceiver
+from ..vision.multicast import Datagram, DatagramReceiver, ReceiveCounters
 from .scheduler import Waiter
 
 log = structlog.get_logger("daemon")
 
 
+# The counters every datagram source reports (ReceiveCounters; docs/recording.md). The daemon
+# puts them in each tick record as ``EDGE.NAME`` (``vision.kernel_dropped``), zeros before the
+# first open.
+SOURCE_COUNTERS: tuple[str, ...] = tuple(ReceiveCounters().as_dict())
+
+
 class DatagramSource(Protocol):
-    @property
-    def dropped(self) -> int:
-        """Datagrams pushed out of the full queue since it opened."""
+    def counters(self) -> Mapping[str, int]:
+        """Running counters (:data:`SOURCE_COUNTERS`): received, kernel_dropped, queue_dropped..."""
         ...
 
-    def drain(self) -> list[Datagram]:
-        """Every datagram queued since the last drain, oldest first."""
+    def drain(self, up_to_ns: int) -> list[Datagram]:
+        """Every datagram received at or before ``up_to_ns`` (the tick's time) and not drained
+        before, oldest first: what replay gives that tick from the recorded receive times."""
         ...
 
     async def run(self) -> None:
@@ -46,13 +53,40 @@ SourceOpener = Callable[[], Awaitable[DatagramSource]]
 
 
 def multicast_source(
-    name: str, group: str, port: int, interface: str, clock: Clock, queue_size: int
+    name: str,
+    group: str,
+    port: int,
+    interface: str,
+    clock: Clock,
+    queue_size: int,
+    *,
+    sources: Sequence[str] = (),
+    rcvbuf: int = 0,
 ) -> SourceOpener:
-    """An opener that joins ``group:port`` on ``interface`` and stamps with ``clock``."""
+    """An opener that joins ``group:port`` on ``interface``, stamps on ``clock``'s time base and
+    keeps only datagrams from ``sources`` (empty: any). Every source it opens adds to the same
+    counters, so they run on across reopens. ``rcvbuf`` > 0 sets the socket's receive buffer."""
+    counters = ReceiveCounters()
 
     async def open_source() -> DatagramSource:
-        source = await DatagramReceiver.open(group, port, interface, clock, queue_size)
-        log.info(f"{name} joined", group=group, port=port, interface=interface)
+        source = await DatagramReceiver.open(
+            group,
+            port,
+            interface,
+            clock,
+            queue_size,
+            sources=sources,
+            counters=counters,
+            rcvbuf=rcvbuf,
+        )
+        log.info(
+            f"{name} joined",
+            group=group,
+            port=port,
+            interface=interface,
+            sources=list(sources) or "any",
+            kernel_timestamps=source.kernel_timestamps,
+        )
         return source
 
     return open_source

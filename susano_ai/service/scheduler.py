@@ -2,7 +2,10 @@
 
 Deadline k is ``t0 + k * period``: it never accumulates error however long the run. A tick that
 starts after its deadline is measured (lateness), and if whole periods were missed their deadlines
-are skipped and counted, never run back to back to catch up.
+are skipped and counted, never run back to back to catch up. Nor does a tick ever start less than
+half a period after the previous one started: when a late tick ended near (or past) the next
+deadline, the next tick waits until half a period after the late one's start, and is counted
+(``squeezed``).
 
 Waiting is the job of a :class:`Waiter`. The real one sleeps with asyncio until ``spin`` before the
 deadline (asyncio's timers wake up to a millisecond late: epoll's timeout is in milliseconds), then
@@ -112,6 +115,7 @@ class SchedulerStats:
     late: int = 0  # ticks that started more than late_threshold after their deadline
     missed: int = 0  # deadlines skipped because a whole period had passed
     overruns: int = 0  # ticks whose work took longer than one period
+    squeezed: int = 0  # ticks held back to start half a period after the previous tick's start
     lateness_ns: list[int] = field(default_factory=list)  # bounded window, newest last
 
 
@@ -138,6 +142,7 @@ class TickScheduler:
         self._clock = clock
         self._waiter = waiter
         self._late_ns = late_threshold_ns if late_threshold_ns is not None else period_ns // 4
+        self._min_gap_ns = (period_ns + 1) // 2  # the closest two tick starts may ever be
         self._window = window
         self._between = between_ticks  # run after each tick's work, before the next wait
         self.stats = SchedulerStats()
@@ -151,10 +156,16 @@ class TickScheduler:
         """Run ticks; ``on_tick`` returns False to end the loop after that tick."""
         t0 = start_ns if start_ns is not None else self._clock.now_ns() + self.period_ns
         index = 0
+        previous: int | None = None  # the previous tick's start
         while True:
             deadline = t0 + index * self.period_ns
             await self._waiter.wait_until(deadline)
             start = self._clock.now_ns()
+            if previous is not None and start - previous < self._min_gap_ns:
+                self.stats.squeezed += 1  # never (nearly) back to back: hold this one back
+                await self._waiter.wait_until(previous + self._min_gap_ns)
+                start = self._clock.now_ns()
+            previous = start
             late = start - deadline
             if late >= self.period_ns:  # whole periods went by: skip them, never catch up
                 skipped = late // self.period_ns

@@ -7,18 +7,23 @@ radio payload and everything the tick record needs. Given the same inputs from t
 state it returns the same outputs: replay runs this same code on a recording's inputs.
 
 Safety lives here, not in the edges: stale vision, HALT, a live halt and shutdown all command
-every robot to stop; a planner exception for one robot stops that robot and is reported once.
+every robot to stop; a robot no camera has seen for ``safety.robot_stale_ms`` is stopped while
+the others drive on; a planner exception for one robot stops that robot and is reported once.
+Each safety condition's start and end is reported once, as a :class:`SafetyEvent` of the tick
+where it happens (the daemon logs them).
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 from ..config import Config
+from ..datagram import Datagram
 from ..field import FieldGeometry
 from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
@@ -29,7 +34,17 @@ from ..settings import PlannerSettings
 from ..tracker import Tracker
 from ..units import ms_to_ns
 from ..world import RobotState, WorldState
-from .goals import ControlCommand, GoalBook, clamp_to_field
+from .constraints import (
+    Box,
+    Constraints,
+    Disc,
+    capsule_discs,
+    constraints_for,
+    excess_ranks,
+    legal_goal,
+)
+from .game import GameState, GameTracker
+from .goals import ControlCommand, GoalBook
 from .ingest import Ingest
 from .record import (
     SAFETY_HALT,
@@ -42,7 +57,6 @@ from .record import (
     LinkStatus,
     TickRecord,
 )
-from .rules import rule_state
 
 MAX_ROBOTS_PER_FRAME = 16
 
@@ -54,11 +68,39 @@ PlanFn = Callable[
 
 @dataclass(frozen=True, slots=True)
 class TickInputs:
-    """What arrived since the previous tick: (receive time ns, bytes) per datagram."""
+    """What arrived since the previous tick: ``(receive time ns, bytes, sender)`` per datagram
+    (:class:`~susano_ai.datagram.Datagram`)."""
 
-    vision: Sequence[tuple[int, bytes]] = ()
-    referee: Sequence[tuple[int, bytes]] = ()
+    vision: Sequence[Datagram] = ()
+    referee: Sequence[Datagram] = ()
     control: Sequence[ControlCommand] = ()
+
+
+@dataclass(frozen=True, slots=True, order=True)
+class SafetyEvent:
+    """A safety condition that began (``entered``) or ended at this tick.
+
+    ``condition`` is one of :data:`SAFETY_CONDITIONS`: ``vision_stale`` (no accepted frame for
+    ``safety.vision_stale_ms``, or none yet), ``robot_stale`` (own robot ``robot`` not seen for
+    ``safety.robot_stale_ms``), ``halt`` (a live halt, until resume), ``referee_halt``,
+    ``rule_stop`` (STOP, a timeout or a silent referee: speed cap, distance from the ball),
+    ``referee_silent`` (the game controller not heard for ``referee.timeout_s``), ``shutdown``.
+    """
+
+    condition: str
+    robot: int = -1  # robot_stale only
+    entered: bool = True
+
+
+SAFETY_CONDITIONS = (
+    "vision_stale",
+    "robot_stale",
+    "halt",
+    "referee_halt",
+    "rule_stop",
+    "referee_silent",
+    "shutdown",
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,6 +119,9 @@ class TickOutput:
     counts: Mapping[str, int]
     errors: tuple[str, ...] = field(default=())
     new_errors: tuple[str, ...] = field(default=())  # errors not reported before (log these)
+    events: tuple[SafetyEvent, ...] = field(default=())  # safety transitions (log these)
+    game_state: str = ""  # docs/rules.md
+    constraints: Mapping[int, tuple[str, ...]] = field(default_factory=dict)  # names per robot
 
     def record(
         self,
@@ -106,6 +151,8 @@ class TickOutput:
             stage_ns={**self.stage_ns, **(stage_ns or {})},
             counts={**self.counts, **(counts or {})},
             errors=self.errors + tuple(errors),
+            game_state=self.game_state,
+            constraints=self.constraints,
         )
 
 
@@ -122,12 +169,13 @@ class TickSink(DatagramSink, Protocol):
 
 
 def record_inputs(sink: DatagramSink, inputs: TickInputs, t_ns: int) -> None:
-    """Hand a tick's raw inputs to the recorder: datagrams with their receive times, control
-    commands (as the JSON the control socket speaks) with the time of the tick that applied them."""
-    for t_recv, data in inputs.vision:
-        sink.record_datagram(TOPIC_VISION, t_recv, data, "vision")
-    for t_recv, data in inputs.referee:
-        sink.record_datagram(TOPIC_REFEREE, t_recv, data, "referee")
+    """Hand a tick's raw inputs to the recorder: datagrams with their receive times and senders
+    (the Datagram's ``source``), control commands (as the JSON the control socket speaks) with the
+    time of the tick that applied them."""
+    for t_recv, data, sender in inputs.vision:
+        sink.record_datagram(TOPIC_VISION, t_recv, data, sender)
+    for t_recv, data, sender in inputs.referee:
+        sink.record_datagram(TOPIC_REFEREE, t_recv, data, sender)
     for command in inputs.control:
         sink.record_datagram(TOPIC_CONTROL, t_ns, json.dumps(command.to_json()).encode(), "control")
 
@@ -181,13 +229,25 @@ class TickCore:
         self._plan = planner
         self.ingest = Ingest(cfg)
         formations = cfg.goals.formations if cfg.goals.source == "formation" else {}
-        self.goals = GoalBook(formations, keeper_id=cfg.team.keeper_id)
+        self.goals = GoalBook(
+            formations, keeper_id=cfg.team.keeper_id, ball_relative=cfg.goals.ball_relative
+        )
+        self.game = GameTracker(
+            cfg.team.color,
+            cfg.team.keeper_id,
+            cfg.rules,
+            referee_enabled=cfg.referee.enabled,
+            referee_timeout_s=cfg.referee.timeout_s,
+        )
         self._states: dict[int, PlannerState] = {}
         self._known_ids: set[int] = set(cfg.team.robot_ids)
         self._reported: set[str] = set()
         self._seq = 0
         self._latency_ns = ms_to_ns(cfg.tick.command_latency_ms)
         self._stale_ns = ms_to_ns(cfg.safety.vision_stale_ms)
+        self._robot_stale_ns = ms_to_ns(cfg.safety.robot_stale_ms)
+        self._seen_own: set[int] = set()  # controlled robots the tracker has reported
+        self._conditions: frozenset[SafetyEvent] = frozenset()  # in force at the last step
         self.counts: Counter[str] = Counter()
 
     @property
@@ -222,14 +282,15 @@ class TickCore:
 
         vision_age = -1 if last_vision is None else t_ns - last_vision
         referee_command = self.referee.command if self.referee is not None else ""
-        rules = rule_state(
-            referee_command or None, self._cfg.planner.sp_max, self._cfg.safety.stop_speed
-        )
-        safety = self._safety(shutdown, vision_age, rules.halt)
+        game = self.game.update(self.referee, world, self.tracker.team.side, t_ns)
+        safety = self._safety(shutdown, vision_age, game.state == "halt")
+        stale: frozenset[int] = frozenset()
         if world is not None:
             self._known_ids.update(r.id for r in world.own)
+            stale = self._stale_robots(world, t_ns)
+        active: dict[int, tuple[str, ...]] = {}
         if safety == SAFETY_OK and world is not None:
-            decisions, commands = self._plan_robots(world, referee_command, rules.limits, errors)
+            decisions, commands = self._plan_robots(world, game, stale, errors, active)
         else:
             decisions, commands = [], {}
             self._states.clear()  # a fresh start (SP0 ramp) once moving is allowed again
@@ -243,6 +304,14 @@ class TickCore:
         frames = self._encode(ordered)
         stage["encode"] = perf() - p3
 
+        conditions = {
+            "vision_stale": vision_age < 0 or vision_age > self._stale_ns,
+            "halt": self.goals.halted,
+            "referee_halt": game.state == "halt",
+            "rule_stop": game.state in ("stop", "timeout"),
+            "referee_silent": game.referee_silent,
+            "shutdown": shutdown,
+        }
         return TickOutput(
             tick=tick,
             t_ns=t_ns,
@@ -255,10 +324,31 @@ class TickCore:
             frames=frames,
             vision_age_ns=vision_age,
             stage_ns=stage,
-            counts={**self.counts, **self.ingest.rejections()},
+            counts={**self.counts, **self.ingest.rejections(), "robots_stale": len(stale)},
             errors=tuple(errors),
             new_errors=self._not_reported(errors),
+            events=self._transitions(conditions, stale),
+            game_state=game.state,
+            constraints=active,
         )
+
+    def _stale_robots(self, world: WorldState, t_ns: int) -> frozenset[int]:
+        """The controlled robots seen before that no camera has seen for
+        ``safety.robot_stale_ms`` at ``t_ns`` (including any the tracker has since forgotten)."""
+        self._seen_own.update(self._controlled_ids(world))
+        fresh = {r.id for r in world.own if t_ns - r.last_seen_ns <= self._robot_stale_ns}
+        return frozenset(self._seen_own - fresh)
+
+    def _transitions(
+        self, conditions: Mapping[str, bool], stale: frozenset[int]
+    ) -> tuple[SafetyEvent, ...]:
+        """The conditions that ended since the last step, then those that began."""
+        now = {SafetyEvent(name) for name, active in conditions.items() if active}
+        now.update(SafetyEvent("robot_stale", rid) for rid in stale)
+        left = sorted(self._conditions - now)
+        began = sorted(now - self._conditions)
+        self._conditions = frozenset(now)
+        return tuple(replace(e, entered=False) for e in left) + tuple(began)
 
     def _safety(self, shutdown: bool, vision_age_ns: int, rule_halt: bool) -> str:
         if shutdown:
@@ -270,28 +360,62 @@ class TickCore:
         return SAFETY_OK
 
     def _plan_robots(
-        self, world: WorldState, referee_command: str, limits: Limits, errors: list[str]
+        self,
+        world: WorldState,
+        game: GameState,
+        stale: frozenset[int],
+        errors: list[str],
+        active: dict[int, tuple[str, ...]],
     ) -> tuple[list[Decision], dict[int, RobotCommand]]:
-        """A goal for every controlled robot, then the planner for each; a robot without a
-        goal, or whose planning fails, is told to stop (the others go on)."""
+        """A goal for every controlled robot, made legal by the rules layer, then the planner
+        for each. A robot the rules stop, one without a goal or a legal point, a stale one (no
+        decision: its goal is kept, so the formation spots of the others do not move), or one
+        whose planning fails, is told to stop; the others go on. ``active`` gets the names of
+        the constraints in force for each robot."""
         wanted = self._controlled_ids(world)
-        goals = self.goals.goals(sorted(wanted), referee_command or None)
+        b = world.ball
+        ball = (b.x, b.y) if b is not None and math.isfinite(b.x) and math.isfinite(b.y) else None
+        ids = sorted(wanted)
+        # in a STOP that announces a restart, the restart's formation (within the STOP rules)
+        formation = game.next_state if game.state == "stop" and game.next_state else game.state
+        goals = self.goals.goals(ids, formation, ball=ball, keeper_id=game.keeper_id)
+        kicker = _kicker(goals, game, ball)
+        rules = self._cfg.rules
+        ranks = excess_ranks(ids, game.keeper_id, game.max_allowed_bots, rules.excess_robots)
         decisions: list[Decision] = []
         commands: dict[int, RobotCommand] = {}
         f = world.field
         for robot in world.own:
             if robot.id not in wanted:
                 continue
+            c = constraints_for(
+                game,
+                robot.id,
+                kicker=robot.id == kicker,
+                excess_rank=ranks.get(robot.id),
+                ball=ball,
+                field=f,
+                rules=rules,
+                stop_speed=self._cfg.safety.stop_speed,
+            )
+            active[robot.id] = c.names
             goal = goals.get(robot.id)
-            if goal is None:
+            target = c.goal_override or ((goal.x, goal.y) if goal is not None else None)
+            legal = None
+            if target is not None and not c.stop and robot.id not in stale:
+                legal = legal_goal(target, (robot.x, robot.y), c, f)
+                if legal is None:
+                    active[robot.id] = (*c.names, "no_legal_point")
+            if legal is None:
                 self._states.pop(robot.id, None)
                 commands[robot.id] = RobotCommand.halt(robot.id)
                 continue
-            goal = clamp_to_field(goal, f.half_length, f.half_width, f.robot_radius)
+            theta = goal.theta if goal is not None and c.goal_override is None else None
+            goal = Goal(legal[0], legal[1], theta, c.may_enter_own_area, robot.id == kicker)
             state = self._states.get(robot.id, PlannerState())
             try:
                 new_state, decision = self._plan(
-                    state, robot, goal, world, f, limits, self._cfg.planner
+                    state, robot, goal, world, f, self._limits(c, f), self._cfg.planner
                 )
             except Exception as exc:  # one robot's failure must not stop the others
                 errors.append(f"planner robot {robot.id}: {type(exc).__name__}: {exc}")
@@ -301,11 +425,31 @@ class TickCore:
                 continue
             self._states[robot.id] = new_state
             decisions.append(decision)
-            c = decision.command
+            cmd = decision.command
             commands[robot.id] = RobotCommand(
-                robot.id, c.forward, c.left, c.angular, stop=decision.settled
+                robot.id, cmd.forward, cmd.left, cmd.angular, stop=decision.settled
             )
         return decisions, commands
+
+    def _limits(self, c: Constraints, f: FieldGeometry) -> Limits:
+        """The planner's view of the constraints: the speed cap, the ball's disc (the planner
+        adds the robot radius), the opponent area margin, the other keep-out shapes as discs."""
+        avoid_ball = 0.0
+        discs: list[tuple[float, float, float]] = []
+        for s in c.keep_out:
+            if isinstance(s, Disc):
+                if s.name == "ball_500":
+                    avoid_ball = s.r - f.robot_radius
+                else:
+                    discs.append((s.x, s.y, s.r))
+            elif not isinstance(s, Box):
+                discs += capsule_discs(s)
+        return Limits(
+            speed_cap=min(c.speed_cap, self._cfg.planner.sp_max),
+            avoid_ball_mm=avoid_ball,
+            avoid_opponent_area_mm=c.opponent_area_mm,
+            keep_out=tuple(discs),
+        )
 
     def _encode(self, commands: Sequence[RobotCommand]) -> tuple[bytes, ...]:
         frames = encode_frames(self._seq, commands)
@@ -352,3 +496,26 @@ class TickCore:
         allowed = set(self._cfg.team.robot_ids)
         seen = {r.id for r in world.own}
         return (seen & allowed) if allowed else seen
+
+
+def _kicker(
+    goals: Mapping[int, Goal], game: GameState, ball: tuple[float, float] | None
+) -> int | None:
+    """The robot that takes our restart: the one whose goal says so, else (in our kick-off, free
+    kick, penalty or ball placement) the robot other than the keeper whose goal is nearest the
+    ball."""
+    named = [rid for rid, g in goals.items() if g.kicker]
+    if named:
+        return min(named)
+    if not game.ours or ball is None:
+        return None
+    best = None
+    best_d = math.inf
+    for rid in sorted(goals):
+        if rid == game.keeper_id:
+            continue
+        g = goals[rid]
+        d = math.hypot(g.x - ball[0], g.y - ball[1])
+        if d < best_d:
+            best, best_d = rid, d
+    return best

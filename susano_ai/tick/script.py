@@ -4,7 +4,8 @@ The script speaks only :class:`ControlCommand`: a goto for each robot at the sta
 waypoint, or its target), the next point once the planner reports the robot settled on the
 current one, and each timed target when its time comes. The daemon applies these like commands
 from the control socket, so they are recorded on the control channel and a replay re-applies them
-exactly. Pure: it is told the time since the start and the tick's decisions.
+exactly; like those, they never lift a live ``halt`` (only ``resume`` does). Pure: it is told the
+time since the start and the tick's decisions.
 """
 
 from __future__ import annotations

@@ -13,10 +13,23 @@ reason (see docs/vision.md):
 - ``bad_robot_id``: robot id outside 0-15.
 - ``duplicate_id``: the same id twice in one colour of one camera frame (every copy is dropped).
 - ``bad_camera_id``: camera id above 31.
-- ``bad_time``: capture or send time negative or absurdly large.
-- ``time_went_back``: a frame not newer than the last accepted one of its camera (dropped whole;
-  after ``time_reset_frames`` such frames in a row the camera is taken to have restarted).
+- ``bad_time``: capture or send time beyond +-1e11 s (not a time).
+- ``implausible_time``: a capture time far from its camera's clock (estimated from the camera's
+  least delayed recent frame, :mod:`susano_ai.sourceclock`): ahead of it by more than
+  ``clock_tolerance_ns`` or delayed by more than ``max_delay_ns`` (a spoofed or damaged time, or a
+  camera whose clock jumped). Dropped whole; it never moves the clock.
+- ``time_went_back``: a frame not newer than the last accepted one of its camera (a repeat, a
+  reordered datagram). Dropped whole.
+- Either kind, ``time_reset_frames`` in a row that agree on a new clock (times increasing, offsets
+  within ``clock_tolerance_ns``): the camera restarted; the last of them is accepted and the
+  camera followed on its new clock (``accepted["camera_restart"]``).
 - ``bad_geometry``: a geometry packet with impossible sizes.
+- ``geometry_mismatch``: a geometry packet whose field differs from the configured profile by
+  more than ``geometry_tolerance`` (a fraction) in length, width, goal width or penalty area.
+
+Every accepted detection frame carries ``t_stamp_ns``, the time the tracker stamps it with: its
+receive time, but no later than its capture time on the camera's clock plus ``delay_jitter_ns``
+(a backlog keeps the spacing of its capture times; a steady feed keeps its receive times).
 
 Robots and balls are rejected one by one; a frame is dropped whole only for frame-level problems.
 The ``encode_*`` functions build packets (for tests and the embedded vision source).
@@ -35,12 +48,14 @@ from ..field import FieldGeometry
 from ..proto import ssl_vision_detection_pb2 as det_pb
 from ..proto import ssl_vision_geometry_pb2 as geo_pb
 from ..proto import ssl_vision_wrapper_pb2 as wrap_pb
-from ..units import s_to_ns
+from ..sourceclock import OK, ClockLimits, SourceClock
+from ..units import ms_to_ns, s_to_ns
 from .frames import CameraFrame, DetectedBall, DetectedRobot, GeometryFrame
 
 MAX_ROBOT_ID = 15
 MAX_CAMERA_ID = 31
-# Latest plausible unix time in seconds (year 5138); SSL-Vision sends unix seconds, grSim sim time.
+# Largest time magnitude accepted (s; year 5138): SSL-Vision sends unix seconds, simulators their
+# own time (which may start below zero). Whether a time fits its camera is the clock's question.
 MAX_TIME_S = 1e11
 # Geometry sanity limits (mm).
 MAX_FIELD_MM = 50000
@@ -57,17 +72,30 @@ REJECTION_REASONS = (
     "duplicate_id",
     "bad_camera_id",
     "bad_time",
+    "implausible_time",
     "time_went_back",
     "bad_geometry",
+    "geometry_mismatch",
 )
 
 
 @dataclass(frozen=True, slots=True)
 class DecoderLimits:
-    """What the decoder accepts (from VisionSettings)."""
+    """What the decoder accepts (from VisionSettings; times in ns)."""
 
     outside_margin_mm: float = 500.0
-    time_reset_frames: int = 30
+    time_reset_frames: int = 5
+    clock_tolerance_ns: int = ms_to_ns(20.0)
+    max_delay_ns: int = ms_to_ns(1000.0)
+    delay_jitter_ns: int = ms_to_ns(10.0)
+    geometry_tolerance: float = 0.1
+
+    def clock(self) -> ClockLimits:
+        return ClockLimits(
+            early_ns=self.clock_tolerance_ns,
+            late_ns=self.max_delay_ns,
+            reset_count=self.time_reset_frames,
+        )
 
 
 def _wrap(angle: float) -> float:
@@ -76,7 +104,7 @@ def _wrap(angle: float) -> float:
 
 
 class VisionDecoder:
-    """Decodes SSL-Vision packets; remembers only per-camera time and the last geometry."""
+    """Decodes SSL-Vision packets; remembers only each camera's clock and the last geometry."""
 
     def __init__(self, fallback: FieldGeometry, limits: DecoderLimits | None = None) -> None:
         self.fallback = fallback
@@ -84,8 +112,7 @@ class VisionDecoder:
         self.limits = limits or DecoderLimits()
         self.rejections: Counter[str] = Counter()
         self.accepted: Counter[str] = Counter()
-        self._last_capture: dict[int, float] = {}
-        self._went_back: dict[int, int] = {}
+        self.clocks: dict[int, SourceClock] = {}
 
     def decode(self, data: bytes, t_recv_ns: int) -> list[VisionFrame]:
         packet = wrap_pb.SSL_WrapperPacket()
@@ -117,24 +144,26 @@ class VisionDecoder:
         if not (math.isfinite(t_capture) and math.isfinite(t_sent)):
             reject["non_finite"] += 1
             return None
-        if not (0.0 <= t_capture <= MAX_TIME_S and 0.0 <= t_sent <= MAX_TIME_S):
+        if not (abs(t_capture) <= MAX_TIME_S and abs(t_sent) <= MAX_TIME_S):
             reject["bad_time"] += 1
             return None
         camera = d.camera_id
         if camera > MAX_CAMERA_ID:
             reject["bad_camera_id"] += 1
             return None
-        last = self._last_capture.get(camera)
-        if last is not None and t_capture <= last:
-            back = self._went_back.get(camera, 0) + 1
-            if back < self.limits.time_reset_frames:
-                self._went_back[camera] = back
-                reject["time_went_back"] += 1
-                return None
-            # A long run of older frames: the source restarted its clock. Follow it.
+        t_capture_ns = s_to_ns(t_capture)
+        clock = self.clocks.get(camera)
+        if clock is None:
+            clock = self.clocks[camera] = SourceClock(self.limits.clock())
+        verdict = clock.check(t_capture_ns, t_recv_ns)
+        if verdict == OK:
+            clock.accept(t_capture_ns, t_recv_ns)
+        elif clock.suspect(t_capture_ns, t_recv_ns):
+            # A run of frames that agree on a new clock: the camera restarted. Follow it.
             self.accepted["camera_restart"] += 1
-        self._went_back[camera] = 0
-        self._last_capture[camera] = t_capture
+        else:
+            reject[verdict] += 1
+            return None
         area = self.field.outer_area()
         margin = self.limits.outside_margin_mm
         balls: list[DetectedBall] = []
@@ -154,12 +183,13 @@ class VisionDecoder:
         return CameraFrame(
             camera_id=camera,
             frame_number=d.frame_number,
-            t_capture_ns=s_to_ns(t_capture),
+            t_capture_ns=t_capture_ns,
             t_sent_ns=s_to_ns(t_sent),
             t_recv_ns=t_recv_ns,
             balls=tuple(balls),
             yellow=self._robots(d.robots_yellow),
             blue=self._robots(d.robots_blue),
+            t_stamp_ns=clock.stamp(t_capture_ns, t_recv_ns, self.limits.delay_jitter_ns),
         )
 
     def _robots(self, robots: Sequence[det_pb.SSL_DetectionRobot]) -> tuple[DetectedRobot, ...]:
@@ -218,9 +248,22 @@ class VisionDecoder:
         if field is None:
             self.rejections["bad_geometry"] += 1
             return None
+        if not agrees_with(field, self.fallback, self.limits.geometry_tolerance):
+            self.rejections["geometry_mismatch"] += 1
+            return None
         self.field = field
         self.accepted["geometry"] += 1
         return GeometryFrame(t_recv_ns=t_recv_ns, field=field)
+
+
+def agrees_with(field: FieldGeometry, configured: FieldGeometry, tolerance: float) -> bool:
+    """Whether ``field`` is the configured field within ``tolerance`` (a fraction of each size):
+    length, width, goal width and the penalty area (the rules let a venue deviate by 10 %)."""
+    for name in ("length", "width", "goal_width", "penalty_depth", "penalty_width"):
+        want = getattr(configured, name)
+        if abs(getattr(field, name) - want) > tolerance * want:
+            return False
+    return True
 
 
 def geometry_from_sizes(

@@ -29,8 +29,12 @@ class DetectedBall:
 
 @dataclass(frozen=True, slots=True)
 class CameraFrame:
-    """One camera's detection frame. ``t_capture_ns`` is SSL-Vision's capture time (unix ns);
-    ``t_recv_ns`` is the receive time on the injected clock, which the tracker uses."""
+    """One camera's detection frame. ``t_capture_ns`` is SSL-Vision's capture time (the camera's
+    clock: unix ns, or a simulator's own time); ``t_recv_ns`` is the receive time on the injected
+    clock. ``t_stamp_ns``, set by the decoder, is what the tracker stamps the measurements with,
+    on the injected clock: the receive time, or for a frame that arrived late (a backlog after a
+    stall) its capture time on the camera's estimated clock (see susano_ai/sourceclock.py);
+    None means ``t_recv_ns`` (:attr:`stamp_ns`)."""
 
     camera_id: int
     frame_number: int
@@ -40,6 +44,12 @@ class CameraFrame:
     balls: tuple[DetectedBall, ...]
     yellow: tuple[DetectedRobot, ...]
     blue: tuple[DetectedRobot, ...]
+    t_stamp_ns: int | None = None
+
+    @property
+    def stamp_ns(self) -> int:
+        """The measurement time on the injected clock (``t_stamp_ns``, else ``t_recv_ns``)."""
+        return self.t_recv_ns if self.t_stamp_ns is None else self.t_stamp_ns
 
 
 @dataclass(frozen=True, slots=True)
