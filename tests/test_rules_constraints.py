@@ -45,7 +45,8 @@ def _referee(command: str, counter: int, t_ns: int, **kw: object) -> object:
 def _c(
     state: str, robot: int = 3, *, kicker: bool = False, ball=(0.0, 0.0), **kw: object
 ) -> Constraints:  # type: ignore[no-untyped-def]
-    game = GameState(state, keeper_id=0, **kw)  # type: ignore[arg-type]
+    in_play = bool(kw.pop("in_play", False))
+    game = GameState(state, keeper_id=0, ball_in_play=in_play, **kw)  # type: ignore[arg-type]
     return constraints_for(
         game,
         robot,
@@ -216,3 +217,13 @@ def test_a_moved_goal_satisfies_every_active_constraint(
     if out is None:
         return  # no legal point: the tick stops the robot
     assert violated(*out, c, field_box(FIELD, c.field_inset)) == [], (state, out)
+
+
+def test_kicker_and_dribbler_only_where_the_ball_may_be_handled() -> None:
+    assert _c("running").may_touch_ball
+    assert not _c("stop").may_touch_ball and "no_ball_handling" in _c("stop").names
+    assert not _c("kickoff_ours_prepare", kicker=True).may_touch_ball
+    assert _c("kickoff_ours", kicker=True).may_touch_ball
+    assert not _c("kickoff_ours", kicker=False).may_touch_ball
+    assert not _c("free_kick_theirs").may_touch_ball
+    assert _c("free_kick_theirs", in_play=True).may_touch_ball

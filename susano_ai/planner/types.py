@@ -16,6 +16,11 @@ class Goal:
     # The robot that takes our restart (kick-off, free kick, penalty, ball placement): the one
     # the rules let near the ball. The goal source names it.
     kicker: bool = False
+    # What the robot should do with the ball when it reaches it (the radio carries these):
+    # a straight kick or a chip at this speed (m/s, 0 = none), the dribbler at this fraction 0..1.
+    kick: float = 0.0
+    chip: float = 0.0
+    dribbler: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -101,6 +101,7 @@ class Constraints:
     opponent_area_mm: float = 0.0  # centre distance the planner keeps from the opponent area
     goal_override: tuple[float, float] | None = None  # where the rules send it (leaving the field)
     field_inset: float | None = None  # how far inside the field lines the centre stays (None: r)
+    may_touch_ball: bool = True  # False: the kicker and the dribbler are disarmed
     escape_margin: float = 0.0  # a robot deeper than this inside a keep-out shape leaves it first
 
 
@@ -178,6 +179,9 @@ def constraints_for(
         )
     names += [s.name for s in out if s.name not in names]
     names += [k.name for k in keep_in]
+    touch = _may_touch(state, game.ball_in_play, kicker)
+    if not touch:
+        names.append("no_ball_handling")
     return Constraints(
         tuple(dict.fromkeys(names)),
         speed_cap=cap,
@@ -187,7 +191,19 @@ def constraints_for(
         opponent_area_mm=opp_mm,
         field_inset=inset,
         escape_margin=m,
+        may_touch_ball=touch,
     )
+
+
+def _may_touch(state: str, in_play: bool, kicker: bool) -> bool:
+    """Whether a robot may kick or dribble: while the ball is in play (running), and the kicker
+    at our restart once the kick is allowed (after NORMAL_START, or at a free kick); nobody
+    before NORMAL_START, in a stoppage or at their restart before the ball is in play."""
+    if state == "running":
+        return True
+    if state in ("kickoff_ours", "penalty_ours", "free_kick_ours", "placement_ours"):
+        return kicker
+    return in_play and state in ("kickoff_theirs", "penalty_theirs", "free_kick_theirs")
 
 
 def _kickoff(

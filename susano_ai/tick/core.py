@@ -411,7 +411,17 @@ class TickCore:
                 commands[robot.id] = RobotCommand.halt(robot.id)
                 continue
             theta = goal.theta if goal is not None and c.goal_override is None else None
-            goal = Goal(legal[0], legal[1], theta, c.may_enter_own_area, robot.id == kicker)
+            act = goal if goal is not None and c.may_touch_ball else None
+            goal = Goal(
+                legal[0],
+                legal[1],
+                theta,
+                c.may_enter_own_area,
+                robot.id == kicker,
+                kick=act.kick if act else 0.0,
+                chip=act.chip if act else 0.0,
+                dribbler=act.dribbler if act else 0.0,
+            )
             state = self._states.get(robot.id, PlannerState())
             try:
                 new_state, decision = self._plan(
@@ -427,7 +437,14 @@ class TickCore:
             decisions.append(decision)
             cmd = decision.command
             commands[robot.id] = RobotCommand(
-                robot.id, cmd.forward, cmd.left, cmd.angular, stop=decision.settled
+                robot.id,
+                cmd.forward,
+                cmd.left,
+                cmd.angular,
+                kick=goal.kick,
+                chip=goal.chip,
+                dribbler=goal.dribbler,
+                stop=decision.settled and not (goal.kick or goal.chip or goal.dribbler),
             )
         return decisions, commands
 

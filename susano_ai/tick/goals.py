@@ -31,6 +31,11 @@ class ControlCommand:
     # goto only: whether the robot may enter its own defense area; None: it is the keeper when
     # it is team.keeper_id (a scenario says so explicitly for each of its robots)
     keeper: bool | None = None
+    # goto only: arm the kicker (a straight kick or a chip at this speed, m/s) and run the
+    # dribbler (0..1) on the way; the rules layer disarms them where a rule forbids touching
+    kick: float = 0.0
+    chip: float = 0.0
+    dribbler: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"cmd": self.verb}
@@ -42,6 +47,10 @@ class ControlCommand:
                 out["theta"] = self.theta
             if self.keeper is not None:
                 out["keeper"] = self.keeper
+            for name in ("kick", "chip", "dribbler"):
+                value = getattr(self, name)
+                if value:
+                    out[name] = value
         return out
 
 
@@ -72,6 +81,12 @@ def parse_control(obj: object) -> ControlCommand:
     keeper = obj.get("keeper")
     if keeper is not None and not isinstance(keeper, bool):
         raise ControlParseError("keeper must be true, false or absent")
+    actions: dict[str, float] = {}
+    for name, top in (("kick", 10.0), ("chip", 10.0), ("dribbler", 1.0)):
+        value = obj.get(name, 0.0)
+        if not _finite(value) or not 0.0 <= float(value) <= top:
+            raise ControlParseError(f"{name} must be a number from 0 to {top:g} or absent")
+        actions[name] = float(value)
     assert isinstance(x, int | float) and isinstance(y, int | float)
     return ControlCommand(
         verb="goto",
@@ -80,6 +95,7 @@ def parse_control(obj: object) -> ControlCommand:
         y=float(y),
         theta=None if theta is None else float(theta),
         keeper=keeper,
+        **actions,
     )
 
 
@@ -152,7 +168,15 @@ class GoalBook:
             self.halted = False
         elif command.verb == "goto":
             keeper = command.robot == self._keeper if command.keeper is None else command.keeper
-            self._live[command.robot] = Goal(command.x, command.y, command.theta, keeper)
+            self._live[command.robot] = Goal(
+                command.x,
+                command.y,
+                command.theta,
+                keeper,
+                kick=command.kick,
+                chip=command.chip,
+                dribbler=command.dribbler,
+            )
         elif command.verb == "release":
             self._live.pop(command.robot, None)
 
