@@ -8,106 +8,22 @@ import asyncio
 import math
 from collections.abc import Callable
 
+from conftest import FakeOpener, ListRecorder
+
 from susano_ai.clock import ManualClock
 from susano_ai.config import CONFIG_DIR, Config, load_config
 from susano_ai.radio.base import NullLink
-from susano_ai.recording.writer import RecorderStats
 from susano_ai.service.daemon import Daemon
-from susano_ai.service.edges import SOURCE_COUNTERS, DatagramSource, Edges
+from susano_ai.service.edges import Edges
 from susano_ai.service.scheduler import ManualWaiter
 from susano_ai.tick.record import TickRecord
 from susano_ai.vision.camera import FrameBuilder, Scene
-from susano_ai.vision.multicast import Datagram
 
 BLUE = ((0, -3000.0, 0.0, 0.0), (1, -2000.0, -1500.0, 0.0))
 YELLOW = ((0, 2000.0, 0.0, math.pi),)
 SCENE = Scene(blue=BLUE, yellow=YELLOW, ball=(0.0, 0.0))
 OUTAGE_TICKS = 20  # ticks between the vision failure and its reopening (vision_stale_ms: 7)
 GUARD_S = 30.0  # a bound on the whole run, never reached when the daemon works
-
-
-class FakeSource:
-    """A datagram source the test fills and can make fail."""
-
-    def __init__(self) -> None:
-        self.queue: list[Datagram] = []
-        self.received = 0
-        self.closed = False
-        self._end: asyncio.Future[None] = asyncio.get_running_loop().create_future()
-
-    def push(self, t_ns: int, data: bytes, sender: str = "10.0.0.9:10006") -> None:
-        self.received += 1
-        self.queue.append(Datagram(t_ns, data, sender))
-
-    def counters(self) -> dict[str, int]:
-        return {**dict.fromkeys(SOURCE_COUNTERS, 0), "received": self.received}
-
-    def drain(self, up_to_ns: int | None = None) -> list[Datagram]:
-        out, self.queue = self.queue, []
-        return out
-
-    async def run(self) -> None:
-        await self._end
-
-    def fail(self, exc: Exception) -> None:
-        if not self._end.done():
-            self._end.set_exception(exc)
-
-    def close(self) -> None:
-        self.closed = True
-        if not self._end.done():
-            self._end.set_result(None)
-
-
-class FakeOpener:
-    """Opens fake sources; the opens listed in ``refuse`` raise instead (1 = the first). Every
-    open after the first waits for ``reopen`` (set by the test when the outage should end)."""
-
-    def __init__(self, refuse: tuple[int, ...] = ()) -> None:
-        self.opens = 0
-        self.refuse = refuse
-        self.current: FakeSource | None = None
-        self.reopen = asyncio.Event()
-        if refuse:
-            self.reopen.set()
-
-    async def __call__(self) -> DatagramSource:
-        self.opens += 1
-        if self.opens > 1:
-            await self.reopen.wait()
-        if self.opens in self.refuse:
-            raise OSError(f"open {self.opens} refused")
-        self.current = FakeSource()
-        return self.current
-
-
-class ListRecorder:
-    """The recorder's interface, keeping the tick records in a list."""
-
-    def __init__(self) -> None:
-        self.ticks: list[TickRecord] = []
-        self.datagrams = 0
-        self.closed = False
-
-    def start(self) -> None:
-        return None
-
-    def request_flush(self) -> bool:
-        return False
-
-    def record_tick(self, rec: TickRecord) -> bool:
-        self.ticks.append(rec)
-        return True
-
-    def record_datagram(self, topic: str, t_recv_ns: int, data: bytes, source: str = "") -> bool:
-        self.datagrams += 1
-        return True
-
-    def close(self) -> None:
-        self.closed = True
-
-    def stats(self) -> RecorderStats:
-        return RecorderStats(path="")
 
 
 class FailingOnceLink(NullLink):
@@ -183,7 +99,7 @@ def _feeder(
 
 async def test_a_failing_vision_source_is_restarted_and_the_tick_goes_on() -> None:
     cfg = _cfg()
-    vision = FakeOpener()
+    vision = FakeOpener(gated=True)
     recorder = await _run_daemon(cfg, vision, NullLink(), _feeder(vision, cfg, 30, 20))
     ticks = recorder.ticks
     assert [r.tick for r in ticks] == list(range(len(ticks)))  # the tick never stopped

@@ -127,28 +127,10 @@ def penalty_rule(
 def segment_hits_rect(x0: float, y0: float, x1: float, y1: float, r: Rect | PenaltyZone) -> bool:
     """True when the segment from (x0, y0) to (x1, y1) passes through the inside of ``r``
     (Liang-Barsky clipping; touching an edge does not count)."""
-    t0 = 0.0
-    t1 = 1.0
-    dx = x1 - x0
-    dy = y1 - y0
-    for p, q in ((-dx, x0 - r.x_min), (dx, r.x_max - x0), (-dy, y0 - r.y_min), (dy, r.y_max - y0)):
-        if p == 0.0:
-            if q <= 0.0:
-                return False
-            continue
-        t = q / p
-        if p < 0.0:
-            if t > t1:
-                return False
-            t0 = max(t0, t)
-        else:
-            if t < t0:
-                return False
-            t1 = min(t1, t)
-    return t1 - t0 > 1e-9
+    return _entry(x0, y0, x1, y1, r) is not None
 
 
-def _entry(x0: float, y0: float, x1: float, y1: float, r: Rect) -> float | None:
+def _entry(x0: float, y0: float, x1: float, y1: float, r: Rect | PenaltyZone) -> float | None:
     """Where (as a fraction 0..1) the segment from (x0, y0) to (x1, y1) first enters the inside
     of ``r`` (0 when it starts inside), or None when it never does."""
     t0 = 0.0

@@ -4,23 +4,23 @@ next goto) used to lift it for every robot: ``"halted": false, "safety": "ok"``,
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 from typing import Any, get_args
+
+from conftest import FakeOpener, ListRecorder
 
 from susano_ai.clock import ManualClock
 from susano_ai.config import CONFIG_DIR, Config, load_config
 from susano_ai.datagram import Datagram
 from susano_ai.radio.base import NullLink
 from susano_ai.radio.payload import decode_frame
-from susano_ai.recording.writer import RecorderStats
 from susano_ai.scenario import parse_scenario
 from susano_ai.service.daemon import Daemon
-from susano_ai.service.edges import DatagramSource, Edges
+from susano_ai.service.edges import Edges
 from susano_ai.service.scheduler import ManualWaiter
 from susano_ai.tick.core import TickCore, TickInputs, TickOutput
 from susano_ai.tick.goals import ControlVerb, parse_control
-from susano_ai.tick.record import TOPIC_CONTROL, TickRecord
+from susano_ai.tick.record import TickRecord
 from susano_ai.tick.script import ScenarioScript
 from susano_ai.vision.camera import FrameBuilder, Scene
 
@@ -104,53 +104,6 @@ def test_no_command_but_resume_lifts_a_live_halt() -> None:
 # -- the daemon: a scenario script's timed goto during a halt ---------------------------------
 
 
-class _Source:
-    def __init__(self) -> None:
-        self.queue: list[Datagram] = []
-        self._end: asyncio.Future[None] = asyncio.get_running_loop().create_future()
-
-    def counters(self) -> dict[str, int]:
-        return {}
-
-    def drain(self, up_to_ns: int | None = None) -> list[Datagram]:
-        out, self.queue = self.queue, []
-        return out
-
-    async def run(self) -> None:
-        await self._end
-
-    def close(self) -> None:
-        if not self._end.done():
-            self._end.set_result(None)
-
-
-class _Recorder:
-    def __init__(self) -> None:
-        self.ticks: list[TickRecord] = []
-        self.control: list[tuple[int, dict[str, Any]]] = []
-
-    def start(self) -> None:
-        return None
-
-    def request_flush(self) -> bool:
-        return False
-
-    def record_tick(self, rec: TickRecord) -> bool:
-        self.ticks.append(rec)
-        return True
-
-    def record_datagram(self, topic: str, t_recv_ns: int, data: bytes, source: str = "") -> bool:
-        if topic == TOPIC_CONTROL:
-            self.control.append((t_recv_ns, json.loads(data)))
-        return True
-
-    def close(self) -> None:
-        return None
-
-    def stats(self) -> RecorderStats:
-        return RecorderStats(path="")
-
-
 SCRIPT = {
     "field": "div-a-2026",
     "robots": [
@@ -164,14 +117,11 @@ HALT_AT, RESUME_AT, STOP_AT = 5, 45, 55
 async def test_a_scenario_goto_does_not_lift_a_live_halt() -> None:
     cfg = _cfg()
     clock = ManualClock(T0)
-    recorder = _Recorder()
-    sources: list[_Source] = []
+    recorder = ListRecorder()
+    vision = FakeOpener()
+    sources = vision.sources
 
-    async def open_vision() -> DatagramSource:
-        sources.append(_Source())
-        return sources[-1]
-
-    edges = Edges(clock, ManualWaiter(clock), NullLink(), recorder, open_vision)
+    edges = Edges(clock, ManualWaiter(clock), NullLink(), recorder, vision)
     script = ScenarioScript(parse_scenario(SCRIPT, "halt-test"))
     builder = FrameBuilder(cfg.geometry, seed=5)
     status: dict[int, dict[str, Any]] = {}

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import FakeOpener
 from structlog.testing import capture_logs
 
 from susano_ai.clock import ManualClock
@@ -34,7 +35,7 @@ from susano_ai.radio.base import NullLink
 from susano_ai.recording.reader import RecordedMessage, read_recording, scan
 from susano_ai.recording.writer import Recorder, open_recorder
 from susano_ai.service.daemon import Daemon
-from susano_ai.service.edges import DatagramSource, Edges
+from susano_ai.service.edges import Edges
 from susano_ai.service.scheduler import ManualWaiter
 from susano_ai.tick.record import TOPIC_TICK, TickRecord
 from susano_ai.vision.camera import FrameBuilder, Scene
@@ -61,28 +62,6 @@ def _cfg(tmp_path: Path, *sets: str) -> Config:
     )
 
 
-class _Source:
-    """A vision source the test fills."""
-
-    def __init__(self) -> None:
-        self.queue: list[Datagram] = []
-        self._end: asyncio.Future[None] = asyncio.get_running_loop().create_future()
-
-    def counters(self) -> dict[str, int]:
-        return {}
-
-    def drain(self, up_to_ns: int | None = None) -> list[Datagram]:
-        out, self.queue = self.queue, []
-        return out
-
-    async def run(self) -> None:
-        await self._end
-
-    def close(self) -> None:
-        if not self._end.done():
-            self._end.set_result(None)
-
-
 def _messages_in_file_order(path: Path) -> list[RecordedMessage]:
     return [m for m in read_recording(path).messages if m.topic in (TOPIC_TICK, TOPIC_GAP)]
 
@@ -99,11 +78,8 @@ async def test_a_flood_drops_datagrams_never_ticks_and_marks_every_gap(tmp_path:
     clock = ManualClock(1_000_000_000)
     recorder = open_recorder(cfg.recording, cfg.to_dict(), label="flood", clock=clock)
     assert isinstance(recorder, Recorder)
-    sources: list[_Source] = []
-
-    async def open_vision() -> DatagramSource:
-        sources.append(_Source())
-        return sources[-1]
+    vision = FakeOpener()
+    sources = vision.sources
 
     builder = FrameBuilder(cfg.geometry, seed=3)
 
@@ -123,7 +99,7 @@ async def test_a_flood_drops_datagrams_never_ticks_and_marks_every_gap(tmp_path:
         waiter=ManualWaiter(clock),
         link=NullLink(),
         recorder=recorder,
-        vision=open_vision,
+        vision=vision,
         restart_delay_s=0.01,
     )
     daemon = Daemon(cfg, edges, on_tick=on_tick)

@@ -8,16 +8,16 @@ import asyncio
 import math
 from typing import Any
 
+from conftest import FakeOpener, ListRecorder
 from structlog.testing import capture_logs
 
 from susano_ai.clock import ManualClock
 from susano_ai.config import CONFIG_DIR, Config, load_config
 from susano_ai.datagram import Datagram
 from susano_ai.radio.base import NullLink
-from susano_ai.recording.writer import RecorderStats
 from susano_ai.referee import encode_referee
 from susano_ai.service.daemon import Daemon
-from susano_ai.service.edges import DatagramSource, Edges
+from susano_ai.service.edges import Edges
 from susano_ai.service.scheduler import ManualWaiter
 from susano_ai.tick.core import SAFETY_CONDITIONS, SafetyEvent, TickCore, TickInputs
 from susano_ai.tick.goals import ControlCommand
@@ -105,56 +105,13 @@ def test_each_safety_condition_is_reported_once_each_way() -> None:
     assert {e.condition for _, e in events} == set(SAFETY_CONDITIONS)
 
 
-class _Source:
-    def __init__(self) -> None:
-        self.queue: list[Datagram] = []
-        self._end: asyncio.Future[None] = asyncio.get_running_loop().create_future()
-
-    def counters(self) -> dict[str, int]:
-        return {}
-
-    def drain(self, up_to_ns: int | None = None) -> list[Datagram]:
-        out, self.queue = self.queue, []
-        return out
-
-    async def run(self) -> None:
-        await self._end
-
-    def close(self) -> None:
-        if not self._end.done():
-            self._end.set_result(None)
-
-
-class _Recorder:
-    def start(self) -> None:
-        return None
-
-    def request_flush(self) -> bool:
-        return False
-
-    def record_tick(self, rec: TickRecord) -> bool:
-        return True
-
-    def record_datagram(self, topic: str, t_recv_ns: int, data: bytes, source: str = "") -> bool:
-        return True
-
-    def close(self) -> None:
-        return None
-
-    def stats(self) -> RecorderStats:
-        return RecorderStats(path="")
-
-
 async def test_the_daemon_logs_each_transition_once() -> None:
     cfg = _cfg("referee.enabled=false", "control.enabled=false", "tick.gc_between_ticks=false")
     clock = ManualClock(T0)
-    sources: list[_Source] = []
+    vision = FakeOpener()
+    sources = vision.sources
 
-    async def open_vision() -> DatagramSource:
-        sources.append(_Source())
-        return sources[-1]
-
-    edges = Edges(clock, ManualWaiter(clock), NullLink(), _Recorder(), open_vision)
+    edges = Edges(clock, ManualWaiter(clock), NullLink(), ListRecorder(), vision)
     builder = FrameBuilder(cfg.geometry, seed=5)
     holder: list[Daemon] = []
 

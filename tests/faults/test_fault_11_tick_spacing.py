@@ -8,14 +8,13 @@ import asyncio
 import itertools
 import math
 
+from conftest import FakeSource, ListRecorder
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from susano_ai.clock import ManualClock
 from susano_ai.config import CONFIG_DIR, load_config
-from susano_ai.datagram import Datagram
 from susano_ai.radio.base import NullLink
-from susano_ai.recording.writer import RecorderStats
 from susano_ai.service.daemon import Daemon
 from susano_ai.service.edges import DatagramSource, Edges
 from susano_ai.service.scheduler import ManualWaiter, TickScheduler, TickTiming
@@ -71,48 +70,6 @@ def test_ticks_never_start_closer_than_half_a_period(delays: list[int], work: li
     assert sched.stats.squeezed <= len(seen) - 1
 
 
-class _Source:
-    def __init__(self) -> None:
-        self._end: asyncio.Future[None] = asyncio.get_running_loop().create_future()
-
-    def counters(self) -> dict[str, int]:
-        return {}
-
-    def drain(self, up_to_ns: int | None = None) -> list[Datagram]:
-        return []
-
-    async def run(self) -> None:
-        await self._end
-
-    def close(self) -> None:
-        if not self._end.done():
-            self._end.set_result(None)
-
-
-class _Recorder:
-    def __init__(self) -> None:
-        self.ticks: list[TickRecord] = []
-
-    def start(self) -> None:
-        return None
-
-    def request_flush(self) -> bool:
-        return False
-
-    def record_tick(self, rec: TickRecord) -> bool:
-        self.ticks.append(rec)
-        return True
-
-    def record_datagram(self, topic: str, t_recv_ns: int, data: bytes, source: str = "") -> bool:
-        return True
-
-    def close(self) -> None:
-        return None
-
-    def stats(self) -> RecorderStats:
-        return RecorderStats(path="")
-
-
 async def test_the_tick_record_counts_squeezed_ticks() -> None:
     cfg = load_config(
         [CONFIG_DIR / "sim.toml"], ["control.enabled=false", "tick.gc_between_ticks=false"]
@@ -124,11 +81,11 @@ async def test_the_tick_record_counts_squeezed_ticks() -> None:
         waited.append(until)
         return PERIOD - 100_000 if until == waited[0] + 5 * PERIOD else 0
 
-    async def open_vision() -> DatagramSource:
-        return _Source()
+    async def vision() -> DatagramSource:
+        return FakeSource()
 
-    recorder = _Recorder()
-    edges = Edges(clock, ManualWaiter(clock, delay), NullLink(), recorder, open_vision)
+    recorder = ListRecorder()
+    edges = Edges(clock, ManualWaiter(clock, delay), NullLink(), recorder, vision)
     holder: list[Daemon] = []
 
     def on_tick(rec: TickRecord) -> None:
