@@ -155,6 +155,8 @@ class Daemon:
             "halted": self.core.goals.halted,
             "control": self.control.stats.to_dict() if self.control is not None else {},
             "recording": self._recorder.stats().status(),
+            "sources": self._source_counters(),
+            "game_state": rec.game_state if rec else "",
         }
 
     # -----------------------------------------------------------------------------------------
