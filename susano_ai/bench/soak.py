@@ -31,6 +31,7 @@ from ..recording.reader import RecordingReader
 from ..recording.records import proto_to_tick
 from ..stats import percentile
 from ..tick.record import TOPIC_TICK, TickRecord
+from ..vision.multicast import free_udp_port
 
 # Counter names that count something lost, refused or gone wrong (a substring match).
 LOSS_WORDS = (
@@ -224,7 +225,18 @@ def _soak(args: argparse.Namespace, scenario: Path, where: Path) -> dict[str, An
     cmd = [sys.executable, "-m", "susano_ai", "sim", "--scenario", str(scenario)]
     for path in args.config:
         cmd += ["--config", path]
-    for item in [*args.overrides, f'recording.dir="{where}"', "control.enabled=false"]:
+    port = free_udp_port()  # loopback and ephemeral ports only: it runs beside anything
+    private = [
+        f'recording.dir="{where}"',
+        "control.enabled=false",
+        f"vision.port={port}",
+        f"sim.vision_port={port}",
+        "sim.control_port=0",
+        "sim.blue_port=0",
+        "sim.yellow_port=0",
+        f'sim.xbee_port_file="{scenario.parent / "xbee-port"}"',
+    ]
+    for item in [*args.overrides, *private]:
         cmd += ["--set", item]
     cmd += ["--duration", str(args.minutes * 60.0)]
     print(f"soak: {args.minutes:g} min of `susano-ai sim` on a shuttle scenario", flush=True)
