@@ -193,8 +193,9 @@ class Daemon:
             log.error("tick error", error=error, tick=timing.index)
         for event in out.events:  # each safety condition's start and end, once
             robot = {"robot": event.robot} if event.robot >= 0 else {}
-            if event.entered:
-                log.warning("safety on", condition=event.condition, tick=timing.index, **robot)
+            if event.entered:  # a shutdown is asked for: not a warning
+                level = log.info if event.condition == "shutdown" else log.warning
+                level("safety on", condition=event.condition, tick=timing.index, **robot)
             else:
                 log.info("safety off", condition=event.condition, tick=timing.index, **robot)
         self.stats.ticks += 1

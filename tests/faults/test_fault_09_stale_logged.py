@@ -147,5 +147,13 @@ async def test_the_daemon_logs_each_transition_once() -> None:
         ("safety on", "vision_stale", -1, 26),
         ("safety on", "shutdown", -1, 46),
     ]
-    levels = {e["event"]: e["log_level"] for e in logs if e["event"].startswith("safety")}
-    assert levels == {"safety on": "warning", "safety off": "info"}
+    levels = {
+        (e["event"], e["condition"] == "shutdown"): e["log_level"]
+        for e in logs
+        if e["event"].startswith("safety")
+    }  # a shutdown is asked for: info; the other conditions warn when they begin
+    assert levels == {
+        ("safety on", False): "warning",
+        ("safety off", False): "info",
+        ("safety on", True): "info",
+    }
