@@ -28,7 +28,8 @@ def test_shipped_scenario_closed_loop(scn) -> None:  # type: ignore[no-untyped-d
     assert math.isfinite(res.ratio) and res.ratio >= 1.0  # never faster than the bound
     if res.static:
         assert res.contacts == 0
-        assert res.min_clearance_mm >= 200.0
+        assert res.min_center_mm >= 200.0
+        assert res.min_gap_mm == res.min_center_mm - 180.0
         assert res.side_switches == 0
     if scn.speed_cap < 3.0:
         assert max(res.trace_speed) <= scn.speed_cap + 1e-9
@@ -40,7 +41,7 @@ MOVING = [s for s in SCENARIOS if not all(o.static for o in s.obstacles)]
 @pytest.mark.parametrize("scn", MOVING, ids=[s.name for s in MOVING])
 def test_moving_robots_are_passed_without_contact(scn) -> None:  # type: ignore[no-untyped-def]
     res = simulate(scn, S, SimParams(seed=1))
-    assert res.contacts == 0 and res.min_clearance_mm >= 200.0, res.min_clearance_mm
+    assert res.contacts == 0 and res.crashes == 0 and res.min_center_mm >= 200.0, res.min_center_mm
 
 
 def test_without_prediction_the_shuttle_is_hit() -> None:
@@ -95,11 +96,13 @@ def test_bench_planner_command(tmp_path: Path, capsys: pytest.CaptureFixture[str
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     row, summ = lines[0], lines[-1]["summary"]
     for key in (
-        "scenario", "reached", "time_s", "bound_s", "ratio", "path_mm", "min_clearance_mm",
-        "contacts", "side_switches", "compute_us_mean", "compute_us_p99",
+        "scenario", "reached", "time_s", "bound_s", "ratio", "path_mm", "min_center_mm",
+        "min_gap_mm", "contacts", "crashes", "side_switches", "team_switches", "compute_us_mean",
+        "compute_us_p99", "mode",
     ):  # fmt: skip
         assert key in row
     assert row["scenario"] == "paper-fig12a" and row["reached"] is True
+    assert row["mode"] == "paper" and "min_clearance_mm" not in row
     assert summ["scenarios"] == 1 and summ["static_ok"] is True
     png = tmp_path / "paper-fig12a.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -111,3 +114,41 @@ def test_bench_planner_table_and_bad_path(capsys: pytest.CaptureFixture[str]) ->
     assert code == 0 and "paper-fig13" in out and "reached" in out
     assert main(["bench", "planner", "--scenarios", "/nonexistent/x.toml"]) == 2
     assert "no such scenario file" in capsys.readouterr().err
+
+
+def test_bench_planner_both_modes_side_by_side(capsys: pytest.CaptureFixture[str]) -> None:
+    scn = SCENARIOS_DIR / "moving-cross-15.toml"
+    args = ["bench", "planner", "--scenarios", str(scn), "--json", "--mode", "both"]
+    assert main([*args, "--seeds", "2"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    rows = [x for x in lines if "scenario" in x]
+    summaries = [x["summary"] for x in lines if "summary" in x]
+    assert [r["mode"] for r in rows] == ["paper", "improved"]
+    assert all(r["runs"] == 2 for r in rows)
+    assert [s["mode"] for s in summaries] == ["paper", "improved"]
+    assert summaries[1]["moving_worse_than_paper"] == []
+    assert main(["bench", "planner", "--scenarios", str(scn), "--mode", "both"]) == 0
+    out = capsys.readouterr().out
+    assert "improved" in out and "paper" in out and "crash" in out
+
+
+def test_a_crash_is_a_fast_touch_of_ours() -> None:
+    from susano_ai.bench.harness import _our_crash
+
+    # ours at 2 m/s into a standing opponent: ours
+    assert _our_crash(0.0, 0.0, 2.0, 0.0, 170.0, 0.0, 0.0, 0.0, 170.0)
+    # 1.4 m/s along the centre line: under the rule's 1.5
+    assert not _our_crash(0.0, 0.0, 1.4, 0.0, 170.0, 0.0, 0.0, 0.0, 170.0)
+    # the opponent runs into ours standing: theirs
+    assert not _our_crash(0.0, 0.0, 0.0, 0.0, 170.0, 0.0, -2.0, 0.0, 170.0)
+    # head-on, both at 1 m/s: 2 m/s closing, speeds equal: drawn, so ours too
+    assert _our_crash(0.0, 0.0, 1.0, 0.0, 170.0, 0.0, -1.0, 0.0, 170.0)
+    # a fast sideways brush has no closing component
+    assert not _our_crash(0.0, 0.0, 0.0, 3.0, 170.0, 0.0, 0.0, 0.0, 170.0)
+
+
+def test_min_gap_is_the_air_between_the_bodies() -> None:
+    scn = find_scenario("own-robots-swap")
+    res = simulate(scn, S, SimParams(seed=1), keep_trace=False)
+    assert res.min_gap_mm == pytest.approx(res.min_center_mm - 180.0)
+    assert res.robots == 3 and res.robots_reached == 3 and not res.static

@@ -6,12 +6,20 @@ heading and executed one tick later (command latency); the velocity moves toward
 integrated with the new velocity. The planner sees the pose through seeded Gaussian vision noise
 (``noise_mm`` per axis, ``noise_rad``) and the true velocity (a tracker's estimate). Obstacles
 follow their script (``susano_ai.scenario.obstacle_position``); every own robot runs its own
-planner and is an obstacle for the others. The run ends when every own robot has reached its
-target (true distance within ``settle_distance`` and true speed under ``settle_speed`` while the
-planner reports settled) or at the scenario's timeout.
+planner and is an obstacle for the others; each is told the velocities planned for the robots
+before it in the same tick (``plan(..., planned=...)``, used by the improved mode). The run ends
+when every own robot has reached its target (true distance within ``settle_distance`` and true
+speed under ``settle_speed`` while the planner reports settled) or at the scenario's timeout.
 
 Pure: no clock unless a ``timer`` (integer ns, e.g. ``time.perf_counter_ns``) is passed, which
-is used only to time the planner calls. The metrics are those of the FIRST own robot.
+is used only to time the planner calls. Time, bound, ratio and path are those of the FIRST own
+robot; ``reached`` needs every own robot there; distances, contacts, crashes and side switches
+cover every own robot (against opponents and against each other, each pair once).
+
+Distances: ``min_center_mm`` between centres, ``min_gap_mm`` the air between the two bodies
+(centre distance minus the two 90 mm radii). A contact: a centre distance dropping under 180 mm.
+A crash (RULES.md, the crash rule): a contact with an opponent whose relative velocity along the
+centre line exceeds 1.5 m/s, with ours at fault (our speed higher, or within 0.3 m/s of theirs).
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..field import Rect
+from ..planner.improved import planned_velocity
 from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
 from ..scenario import Scenario, obstacle_position
@@ -31,6 +40,9 @@ from ..world import RobotState, WorldState
 from .bound import bang_bang_time, shortest_path
 
 CONTACT_MM = 180.0
+ROBOT_RADIUS_MM = 90.0
+CRASH_SPEED = 1.5
+CRASH_DRAWN = 0.3
 
 
 @dataclass(frozen=True)
@@ -54,9 +66,14 @@ class RunResult:
     bound_s: float
     bound_path_mm: float
     path_mm: float
-    min_clearance_mm: float
+    min_center_mm: float
+    min_gap_mm: float
     contacts: int
+    crashes: int
     side_switches: int
+    team_side_switches: int
+    robots: int
+    robots_reached: int
     final_distance_mm: float
     compute_ns: tuple[int, ...]
     static: bool
@@ -141,11 +158,14 @@ def simulate(
     obs_tr: list[list[tuple[float, float]]] = [[] for _ in scn.obstacles]
     notes: list[str] = []
     path = 0.0
-    min_clear = math.inf
+    min_center = math.inf
     contacts = 0
-    in_contact: set[int] = set()
+    crashes = 0
+    in_contact: set[tuple[int, int]] = set()
     switches = 0
-    last_side = (-1, 0)
+    team_switches = 0
+    last_side = [(-1, 0) for _ in bodies]
+    n_own = len(bodies)
     nm = params.noise_mm
     nr = params.noise_rad
     zero_cmd = (0.0, 0.0, 0.0)
@@ -176,12 +196,16 @@ def simulate(
         )
         world = WorldState(s_to_ns(t), own, opponents, None, scn.field)
         decisions: list[Decision] = []
+        planned: dict[int, tuple[float, float]] = {}
         for i, b in enumerate(bodies):
             t0 = timer() if timer is not None else 0
-            b.state, dec = plan(b.state, own[i], goals[i], world, scn.field, limits, settings)
+            b.state, dec = plan(
+                b.state, own[i], goals[i], world, scn.field, limits, settings, planned
+            )
             if timer is not None:
                 compute.append(timer() - t0)
             decisions.append(dec)
+            planned[own[i].id] = planned_velocity(dec)
             c = dec.command
             b.queue.append((c.forward, c.left, c.angular))
         # metrics of the first robot, on the true state before this tick's motion
@@ -197,20 +221,33 @@ def simulate(
                 ttps.append((dec0.ttp_x, dec0.ttp_y))
         if dec0.note and (not notes or notes[-1] != dec0.note):
             notes.append(dec0.note)
-        if dec0.side != 0:
-            if dec0.blocker_id == last_side[0] and dec0.side != last_side[1]:
-                switches += 1
-            last_side = (dec0.blocker_id, dec0.side)
-        others = list(obs) + [(b.x, b.y) for b in bodies[1:]]
-        for j, (ox, oy) in enumerate(others):
-            d = math.hypot(ox - p.x, oy - p.y)
-            min_clear = min(min_clear, d)
-            if d < CONTACT_MM:
-                if j not in in_contact:
-                    contacts += 1
-                    in_contact.add(j)
-            else:
-                in_contact.discard(j)
+        for i, dec in enumerate(decisions):
+            if dec.side != 0:
+                held = last_side[i]
+                if dec.blocker_id == held[0] and dec.side != held[1]:
+                    switches += 1
+                    team_switches += dec.blocker_id >= 100
+                last_side[i] = (dec.blocker_id, dec.side)
+        # every own robot against every opponent and every later own robot: (x, y, vx, vy) m/s
+        movers = [(b.x, b.y, b.vx, b.vy) for b in bodies] + [
+            (x, y, (x - px) / dt / 1e3, (y - py) / dt / 1e3)
+            for (x, y), (px, py) in zip(obs, before, strict=True)
+        ]
+        for i in range(n_own):
+            ax, ay, avx, avy = movers[i]
+            for j in range(i + 1, len(movers)):
+                ox, oy, ovx, ovy = movers[j]
+                d = math.hypot(ox - ax, oy - ay)
+                min_center = min(min_center, d)
+                if d >= CONTACT_MM:
+                    in_contact.discard((i, j))
+                    continue
+                if (i, j) in in_contact:
+                    continue
+                contacts += 1
+                in_contact.add((i, j))
+                if j >= n_own and _our_crash(ax, ay, avx, avy, ox, oy, ovx, ovy, d):
+                    crashes += 1
         for i, b in enumerate(bodies):
             goal = scn.robots[i].target
             true_dist = math.hypot(goal[0] - b.x, goal[1] - b.y)
@@ -255,17 +292,23 @@ def simulate(
     bound_s, bound_len, bound_path = bound
     return RunResult(
         scenario=scn.name,
-        reached=p.reached,
+        reached=all(b.reached for b in bodies),
         time_s=p.reach_t if p.reached else t,
         bound_s=bound_s,
         bound_path_mm=bound_len,
         path_mm=path,
-        min_clearance_mm=min_clear,
+        min_center_mm=min_center,
+        min_gap_mm=min_center - 2.0 * ROBOT_RADIUS_MM,
         contacts=contacts,
+        crashes=crashes,
         side_switches=switches,
+        team_side_switches=team_switches,
+        robots=n_own,
+        robots_reached=sum(1 for b in bodies if b.reached),
         final_distance_mm=math.hypot(goal0[0] - p.x, goal0[1] - p.y),
         compute_ns=tuple(compute),
-        static=all(o.static for o in scn.obstacles),
+        static=all(o.static for o in scn.obstacles)
+        and all(r.start == r.target for r in scn.robots[1:]),
         n_obstacles=len(scn.obstacles) + len(scn.robots) - 1,
         trace_x=tuple(xs),
         trace_y=tuple(ys),
@@ -275,3 +318,20 @@ def simulate(
         obstacle_traces=tuple(tuple(tr) for tr in obs_tr),
         notes=tuple(notes),
     )
+
+
+def _our_crash(
+    ax: float, ay: float, avx: float, avy: float,
+    ox: float, oy: float, ovx: float, ovy: float, d: float,
+) -> bool:  # fmt: skip
+    """The crash rule for a touch between ours (a) and an opponent (o), d the centre distance
+    (mm), velocities m/s: the relative velocity along the centre line above 1.5 m/s, ours at
+    fault (faster, or within 0.3 m/s of the other: drawn)."""
+    if d < 1e-9:
+        return False
+    ux = (ox - ax) / d
+    uy = (oy - ay) / d
+    closing = (avx - ovx) * ux + (avy - ovy) * uy
+    if closing <= CRASH_SPEED:
+        return False
+    return math.hypot(avx, avy) > math.hypot(ovx, ovy) - CRASH_DRAWN

@@ -26,6 +26,7 @@ Order of one step:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import NamedTuple
 
 from ..field import FieldGeometry
@@ -41,19 +42,31 @@ from .avoidance import (
     guard_heading_near,
     virtual_obstacles,
 )
-from .dpl import wrap_angle
+from .improved import plan_improved
 from .penalty import PenaltyZone, move_target_out, penalty_zones, zones_to_keep
 from .speed import approach_cap, eq6_cap, eq18_cap, ramp, turn_radius
+from .steps import (
+    BALL_ID,
+    KEEP_OUT_ID,
+    OWN_ID_OFFSET,
+    _angular,
+    _halt,
+    _hold_still,
+    _settles,
+    push_target,
+)
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 
-# Offset of own-robot ids among obstacle ids (opponents keep their own ids 0..15).
-OWN_ID_OFFSET = 100
-# Obstacle id of the ball when Limits.avoid_ball_mm asks to keep away from it.
-BALL_ID = -10
-# Obstacle ids of the rules' keep-out discs (Limits.keep_out): -20, -21, ...
-KEEP_OUT_ID = -20
-
-_ZERO = BodyVelocity(0.0, 0.0, 0.0)
+# the shared steps stay importable from here, where they were
+__all__ = [
+    "BALL_ID",
+    "KEEP_OUT_ID",
+    "OWN_ID_OFFSET",
+    "Approach",
+    "obstacles_for",
+    "plan",
+    "push_target",
+]
 
 
 class Approach(NamedTuple):
@@ -124,29 +137,6 @@ def obstacles_for(
     return out
 
 
-def push_target(
-    tx: float, ty: float, rx: float, ry: float, obstacles: list[Obstacle], clearance: float
-) -> tuple[float, float]:
-    """The target moved radially out to ``clearance`` from every obstacle centre nearer than
-    that (toward the robot when the target sits on the centre)."""
-    c2 = clearance * clearance
-    for ox, oy, _r, _e, _id in obstacles:
-        ux = tx - ox
-        uy = ty - oy
-        d2 = ux * ux + uy * uy
-        if d2 >= c2:
-            continue
-        d = math.sqrt(d2)
-        if d < 1e-6:
-            ux, uy = rx - ox, ry - oy
-            d = math.hypot(ux, uy)
-            if d < 1e-6:
-                ux, uy, d = -1.0, 0.0, 1.0
-        tx = ox + ux / d * clearance
-        ty = oy + uy / d * clearance
-    return tx, ty
-
-
 def plan(
     state: PlannerState,
     robot: RobotState,
@@ -155,8 +145,16 @@ def plan(
     field: FieldGeometry,
     limits: Limits,
     settings: PlannerSettings,
+    planned: Mapping[int, tuple[float, float]] | None = None,
 ) -> tuple[PlannerState, Decision]:
-    """One planning step for ``robot`` toward ``goal`` (module docstring)."""
+    """One planning step for ``robot`` toward ``goal`` (module docstring).
+
+    ``settings.mode`` picks the method: "paper" (this module) or "improved"
+    (``improved.plan_improved``). ``planned``, optional: own robot id -> the field-frame
+    velocity (m/s) commanded to it earlier in the same tick (``improved.planned_velocity`` of
+    its decision); the improved mode predicts those teammates with it, the paper's ignores it."""
+    if settings.mode == "improved":
+        return plan_improved(state, robot, goal, world, field, limits, settings, planned)
     rx, ry, th = robot.x, robot.y, robot.theta
     cap_rule = limits.speed_cap
     isfinite = math.isfinite
@@ -249,39 +247,6 @@ def _target_and_obstacles(
     return tx, ty, obstacles
 
 
-def _settles(
-    state: PlannerState, goal: Goal, dist: float, measured: float, settings: PlannerSettings
-) -> bool:
-    """Step 2: settled on the same goal and not pushed beyond ``settle_release``, or within
-    ``settle_distance`` and slower than ``settle_speed`` (commanded and measured)."""
-    new_goal = not (abs(goal.x - state.goal_x) <= 1.0 and abs(goal.y - state.goal_y) <= 1.0)
-    return (not new_goal and state.settled and dist <= settings.settle_release) or (
-        dist <= settings.settle_distance and max(state.speed, measured) < settings.settle_speed
-    )
-
-
-def _hold_still(
-    state: PlannerState,
-    robot: RobotState,
-    goal: Goal,
-    tx: float,
-    ty: float,
-    dist: float,
-    cap_rule: float,
-    settings: PlannerSettings,
-) -> tuple[PlannerState, Decision]:
-    """Step 2 for a settled robot: zero velocity; the rotation toward ``goal.theta`` goes on."""
-    angular = _angular(goal, robot.theta, settings)
-    cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
-    cap_a = approach_cap(dist, settings)
-    new_state = PlannerState(0.0, 0, state.side, state.blocker_id, goal.x, goal.y, True)
-    command = BodyVelocity(0.0, 0.0, angular) if angular else _ZERO
-    return new_state, Decision(
-        robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, cap_d, math.inf,
-        cap_rule, 0.0, 0.0, robot.theta, command, True, "", cap_a,
-    )  # fmt: skip
-
-
 def _guarded_heading(
     robot: RobotState,
     measured: float,
@@ -334,23 +299,3 @@ def _ramped_speed(
     else:
         speed = ramp(prev, sp_max, settings)
     return max(min(speed, cap_c, cap_rule), 0.0), cycles
-
-
-def _angular(goal: Goal, theta: float, settings: PlannerSettings) -> float:
-    """Rotation toward the goal heading (rad/s), 0 without one."""
-    if goal.theta is None or not math.isfinite(goal.theta):
-        return 0.0
-    w = settings.heading_gain * wrap_angle(goal.theta - theta)
-    lim = settings.max_angular
-    return max(-lim, min(lim, w))
-
-
-def _halt(
-    state: PlannerState, robot: RobotState, goal: Goal, note: str
-) -> tuple[PlannerState, Decision]:
-    nan = math.nan
-    new_state = PlannerState(0.0, 0, state.side, state.blocker_id, goal.x, goal.y, False)
-    return new_state, Decision(
-        robot.id, goal.x, goal.y, nan, -1, 0, nan, nan, False, nan, nan, 0.0, 0.0, 0.0, nan,
-        _ZERO, False, note,
-    )  # fmt: skip

@@ -1,0 +1,444 @@
+"""The improved planner (``planner.mode = "improved"``, issue 14): the paper's DPL avoidance with
+tighter circles, a time-optimal speed profile, moving robots swept along their predicted track,
+teammates' planned paths and the crash rule. Pure and deterministic, like ``planner.plan``.
+
+What differs from the paper's mode (docs/planner.md, "Improved mode"):
+
+1. Circles. Every robot is one circle of radius ``improved_clearance`` (C, 290 mm centre to
+   centre: 110 mm of air between two 180 mm robots) for the blocking test, and the tangent is
+   drawn on a circle ``improved_tangent_extra`` larger. The DPL is free again as soon as the line
+   to the target clears C, so the robot bends back right after the tangent point. Two robots
+   closer than 2 C form one group. A robot inside a circle sees it shrunk to its distance (it
+   leaves along the tangent, never closer than now); the heading guard keeps the full circle.
+2. Moving robots. A robot faster than ``predict_min_speed`` is a chain of circles along its
+   track from where it is now to where it will be at the time of closest approach (at most
+   ``predict_horizon_s``; a teammate at most ``team_horizon_s``), each circle grown by
+   ``predict_margin_per_s`` per second of prediction and all by ``speed_margin_s`` times its
+   speed: the robot passes behind or ahead of the whole track, never through it, and a robot
+   that reverses or turns finds a margin there. The circles are close enough to be one group.
+3. Teammates. An own robot with an entry in ``planned`` (its velocity commanded earlier this
+   tick) is predicted with that velocity instead of its tracked one. Against a teammate, and
+   against any robot this one could no longer brake short of, the held side never flips while
+   it is open (the hysteresis is pi).
+4. Speed. The command ramps up at ``improved_accel`` and down at most at ``improved_brake``
+   toward the smallest of: the braking curve sqrt(2 a (D - 5 mm - one tick of travel)) with
+   ``improved_decel``, ``improved_final_gain`` * D, and the turn at the TTP, taken at the speed
+   for which a bend of angle beta cuts ``turn_swing_mm`` into its corner at the lateral
+   acceleration ``improved_lat_accel``, braking toward it only as the robot comes near the TTP
+   (speed kept through the turn); round a penalty area's virtual obstacle, the paper's Eq. 18
+   cap. The closing cap (heading, velocity and halfway rays, at
+   ``improved_decel``) clamps at once, and a safety net commands zero (a straight brake) when the
+   velocity's own ray meets a standing robot's or (along the relative velocity) a teammate's
+   touch circle within the braking distance.
+5. The crash rule. Within ``crash_range`` of another robot the component of the relative
+   velocity along the centre line stays under sqrt(v0^2 + 2 a gap), gap = centre distance -
+   180 mm, v0 = ``crash_speed`` (1.2 m/s, the rule's 1.5 minus a margin) for an opponent and 0
+   for a teammate (60 mm of air kept): a touch is never a foul of ours.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from ..field import FieldGeometry
+from ..settings import PlannerSettings
+from ..world import RobotState, WorldState
+from .avoidance import Obstacle, avoid, closing_cap, guard_heading, virtual_obstacles
+from .penalty import (
+    OPP_NEG_ID,
+    OPP_POS_ID,
+    OWN_NEG_ID,
+    OWN_POS_ID,
+    move_target_out,
+    penalty_zones,
+    zones_to_keep,
+)
+from .speed import eq18_cap, turn_radius
+from .steps import (
+    BALL_ID,
+    KEEP_OUT_ID,
+    OWN_ID_OFFSET,
+    _angular,
+    _halt,
+    _hold_still,
+    _settles,
+    push_target,
+)
+from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
+
+# The planner's tick (s): the improved ramp is an acceleration, applied per 16 ms call.
+TICK_S = 0.016
+# Two robots touch at this centre distance (mm): two 90 mm radii.
+CONTACT_MM = 180.0
+# The braking curve aims this far short of the target (mm), the final gain does the rest.
+_BRAKE_OFFSET_MM = 5.0
+# A moving robot's track is drawn with circles at most this far apart (mm).
+_TRACK_STEP_MM = 150.0
+_MAX_TRACK = 6
+_VIRTUAL_IDS = (OWN_POS_ID, OWN_NEG_ID, OPP_POS_ID, OPP_NEG_ID)
+# The safety net brakes before a standing robot's circle of this radius (mm): 40 mm of air.
+_TOUCH_MM = CONTACT_MM + 40.0
+# Two teammates brake to a standstill (along their centre line) this far apart (mm of air).
+_TEAM_GAP_MM = 60.0
+# The crash cap ignores a standing robot whose centre is this far (mm) off the heading's ray.
+_STANDING_MISS_MM = CONTACT_MM + 60.0
+
+# Another robot as the crash cap sees it: centre (mm), velocity (m/s).
+# The last field is the speed (m/s) allowed along the centre line at contact: crash_speed for an
+# opponent, 0 for a teammate (own robots must not touch at all).
+Body = tuple[float, float, float, float, float]
+
+
+def planned_velocity(decision: Decision) -> tuple[float, float]:
+    """The field-frame velocity (m/s) a decision commands: what ``planned`` holds for a robot
+    planned earlier in the same tick."""
+    if decision.settled or not math.isfinite(decision.heading):
+        return 0.0, 0.0
+    return decision.speed * math.cos(decision.heading), decision.speed * math.sin(decision.heading)
+
+
+def plan_improved(
+    state: PlannerState,
+    robot: RobotState,
+    goal: Goal,
+    world: WorldState,
+    field: FieldGeometry,
+    limits: Limits,
+    settings: PlannerSettings,
+    planned: Mapping[int, tuple[float, float]] | None = None,
+) -> tuple[PlannerState, Decision]:
+    """One improved planning step for ``robot`` toward ``goal`` (module docstring)."""
+    rx, ry, th = robot.x, robot.y, robot.theta
+    cap_rule = limits.speed_cap
+    isfinite = math.isfinite
+    if not (
+        isfinite(rx) and isfinite(ry) and isfinite(th) and isfinite(goal.x) and isfinite(goal.y)
+    ) or not (cap_rule >= 0.0):
+        return _halt(state, robot, goal, "bad input: non-finite robot, goal or speed cap")
+    cap_rule = min(cap_rule, 1e3)
+    measured = math.hypot(robot.vx, robot.vy)
+    if not isfinite(measured):
+        measured = 0.0
+
+    # 1. obstacles and target
+    zones = penalty_zones(field, goal.keeper, limits, settings)
+    zones = zones_to_keep(zones, rx, ry, goal.x, goal.y, field)
+    tx, ty = move_target_out(goal.x, goal.y, zones)
+    last = state.speed if isfinite(state.speed) else 0.0
+    obstacles, inside, bodies = swept_obstacles(
+        robot, world, limits, settings, tx, ty, max(last, measured, 1.0), planned
+    )
+    tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
+    dx = tx - rx
+    dy = ty - ry
+    dist = math.hypot(dx, dy)
+
+    # 2. settle
+    if _settles(state, goal, dist, measured, settings):
+        return _hold_still(state, robot, goal, tx, ty, dist, cap_rule, settings)
+
+    # 3. avoidance
+    virtuals = virtual_obstacles(zones, settings.r_cr, settings.e_cr)
+    held_id = state.blocker_id
+    hysteresis = _hysteresis(rx, ry, measured, held_id, obstacles, settings)
+    clearance = settings.improved_clearance
+    av = avoid(
+        rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
+        held_id=held_id, held_side=state.side,
+        pass_width=max(settings.pass_width, 2.0 * clearance), hysteresis=hysteresis,
+    )  # fmt: skip
+    phi = math.atan2(dy, dx) + av.angle
+    obstacles.extend(virtuals)
+    inside.extend(obstacles)
+    # the heading guard on the full circles (a robot inside one never heads further in); the
+    # closing cap on the heading's ray only and on the shrunk circles: a velocity that still
+    # points at a circle is turned by keeping the speed along a heading that misses it
+    hx, hy = guard_heading(rx, ry, math.cos(phi), math.sin(phi), tx, ty, inside)
+    rays = [(hx, hy)]
+    if measured > 0.3:
+        # the velocity turns from where it points now to the heading: both ends and the middle
+        mx = robot.vx / measured
+        my = robot.vy / measured
+        rays.append((mx, my))
+        bx, by = mx + hx, my + hy
+        norm = math.hypot(bx, by)
+        if norm > 1e-6:
+            rays.append((bx / norm, by / norm))
+    cap_c = closing_cap(rx, ry, rays, tx, ty, obstacles, settings.improved_decel)
+    if measured > 0.3 and _brake_now(rx, ry, robot.vx, robot.vy, measured, bodies, settings):
+        cap_c = 0.0
+
+    # 4. speed
+    decel = settings.improved_decel
+    # the command acts a tick late: brake for where the robot will be then
+    lead = dist - _BRAKE_OFFSET_MM - measured * TICK_S * 1e3
+    cap_d = math.sqrt(2.0 * decel * max(lead, 0.0) * 1e-3)
+    cap_a = settings.improved_final_gain * dist * 1e-3
+    if av.blocker_id in _VIRTUAL_IDS and settings.turning_cap:
+        # a penalty area's virtual obstacle: its sharp corners as in the paper's mode (Eq. 18)
+        b = math.hypot(tx - av.ttp_x, ty - av.ttp_y)
+        cap_t = max(eq18_cap(turn_radius(av.angle, b)), settings.turning_cap_floor)
+    else:
+        cap_t = _turn_cap(rx, ry, av.side, av.ttp_x, av.ttp_y, tx, ty, settings)
+    cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
+    sp_max = min(settings.sp_max, cap_d, cap_a, cap_t)
+    if av.waiting:
+        sp_max = 0.0
+    prev = last if last > 0.0 else 0.0
+    # up at improved_accel; down no faster than the robot can brake (a lower command only turns
+    # the robot's acceleration from turning to braking); the crash and rule caps clamp at once
+    floor = prev - settings.improved_brake * TICK_S
+    speed = min(max(min(prev + settings.improved_accel * TICK_S, sp_max), floor), cap_c, cap_x)
+    speed = max(min(speed, cap_rule), 0.0)
+    sp_max = min(sp_max, cap_c, cap_x, cap_rule)
+    cycles = state.cycles if prev > 0.0 else 0
+
+    # 5. command
+    vx = speed * hx
+    vy = speed * hy
+    ct = math.cos(th)
+    st = math.sin(th)
+    command = BodyVelocity(vx * ct + vy * st, vy * ct - vx * st, _angular(goal, th, settings))
+    held_side = av.side if av.side != 0 else state.side
+    new_held = av.blocker_id if av.blocker_id != -1 else state.blocker_id
+    new_state = PlannerState(speed, cycles + 1, held_side, new_held, goal.x, goal.y, False)
+    note = av.note
+    if cap_x < sp_max + 1e-9 and cap_x < settings.sp_max:
+        note = f"{note}; crash cap" if note else "crash cap"
+    return new_state, Decision(
+        robot.id, tx, ty, dist, av.blocker_id, av.side, av.ttp_x, av.ttp_y, av.inside_ecr,
+        cap_d, cap_t, cap_rule, sp_max, speed, math.atan2(hy, hx), command, False, note,
+        cap_a, av.members, av.waiting,
+    )  # fmt: skip
+
+
+def swept_obstacles(
+    robot: RobotState,
+    world: WorldState,
+    limits: Limits,
+    settings: PlannerSettings,
+    tx: float,
+    ty: float,
+    speed: float,
+    planned: Mapping[int, tuple[float, float]] | None,
+) -> tuple[list[Obstacle], list[Obstacle], list[Body]]:
+    """Every other robot as circles (module docstring, 1-3), the ball and the rules' keep-out
+    discs as in the paper's mode; and every other robot as a ``Body`` for the crash cap.
+
+    ``speed`` (m/s) is this robot's speed toward the target for the time of closest approach."""
+    rx = robot.x
+    ry = robot.y
+    clear = settings.improved_clearance
+    extra = settings.improved_tangent_extra
+    horizon = settings.predict_horizon_s
+    vmin = settings.predict_min_speed
+    m_t = settings.predict_margin_per_s
+    m_v = settings.speed_margin_s * 1e3
+    d_goal = math.hypot(tx - rx, ty - ry)
+    if d_goal >= 1.0:
+        sux = (tx - rx) / d_goal * speed
+        suy = (ty - ry) / d_goal * speed
+        horizon = min(horizon, d_goal / (speed * 1e3))
+    else:
+        sux = suy = 0.0
+        horizon = 0.0
+    team_horizon = min(horizon, settings.team_horizon_s)
+    isfinite = math.isfinite
+    out: list[Obstacle] = []
+    full: list[Obstacle] = []
+    bodies: list[Body] = []
+    for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
+        for o in robots:
+            x = o.x
+            y = o.y
+            if (offset and o.id == robot.id) or not (isfinite(x) and isfinite(y)):
+                continue
+            oid = offset + o.id
+            vx, vy = o.vx, o.vy
+            if offset and planned is not None and o.id in planned:
+                vx, vy = planned[o.id]
+            if not (isfinite(vx) and isfinite(vy)):
+                vx = vy = 0.0
+            v = math.hypot(vx, vy)
+            bodies.append((x, y, vx, vy, 0.0 if offset else settings.crash_speed))
+            r0 = clear + m_v * v
+            d0 = math.hypot(x - rx, y - ry)
+            if d0 < r0:  # inside its circle: never closer than now, leave along the tangent
+                out.append((x, y, max(d0 - 1.0, 0.0), max(d0 - 1.0, 0.0), oid))
+                full.append((x, y, r0, r0, oid))  # for the heading guard
+                continue
+            until = team_horizon if offset else horizon
+            if v <= vmin or until <= 0.0:
+                out.append((x, y, r0, r0 + extra, oid))
+                continue
+            # time of closest approach (s) of the two straight lines, within [0, horizon]
+            wx = vx - sux
+            wy = vy - suy
+            w2 = wx * wx + wy * wy
+            t = 0.0
+            if w2 > 1e-12:
+                t = ((rx - x) * wx + (ry - y) * wy) / w2 * 1e-3
+                t = min(max(t, 0.0), until)
+            n = min(_MAX_TRACK, math.ceil(v * t * 1e3 / _TRACK_STEP_MM))
+            out.append((x, y, r0, r0 + extra, oid))
+            for k in range(1, n + 1):
+                tk = t * k / n
+                rk = r0 + m_t * tk
+                px = x + vx * tk * 1e3
+                py = y + vy * tk * 1e3
+                dk = math.hypot(px - rx, py - ry)
+                if dk < rk:
+                    rk = max(dk - 1.0, 0.0)
+                    out.append((px, py, rk, rk, oid))
+                else:
+                    out.append((px, py, rk, rk + extra, oid))
+    ball = world.ball
+    e_extra = settings.e_cr - settings.r_cr
+    if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
+        br = limits.avoid_ball_mm + world.field.robot_radius
+        out.append((ball.x, ball.y, br, br + e_extra, BALL_ID))
+    for k, (x, y, kr) in enumerate(limits.keep_out):
+        out.append((x, y, kr, kr + e_extra, KEEP_OUT_ID - k))
+    return out, full, bodies
+
+
+def _brake_now(
+    rx: float,
+    ry: float,
+    vx: float,
+    vy: float,
+    measured: float,
+    bodies: list[Body],
+    settings: PlannerSettings,
+) -> bool:
+    """The safety net: True when the velocity's own ray meets a standing robot's touch circle
+    (``_TOUCH_MM``) within the braking distance at ``improved_decel`` plus one tick of travel.
+    A zero command then brakes the robot straight along its velocity, at its full deceleration."""
+    ux = vx / measured
+    uy = vy / measured
+    reach = measured * measured / (2.0 * settings.improved_decel) * 1e3 + measured * TICK_S * 1e3
+    vmin2 = settings.predict_min_speed**2
+    r2 = _TOUCH_MM * _TOUCH_MM
+    for x, y, ovx, ovy, at_contact in bodies:
+        dx = x - rx
+        dy = y - ry
+        if ovx * ovx + ovy * ovy > vmin2:
+            if at_contact > 0.0:
+                continue
+            # a moving teammate: along the relative velocity
+            wx = vx - ovx
+            wy = vy - ovy
+            w = math.hypot(wx, wy)
+            if w < 0.3:
+                continue
+            wux = wx / w
+            wuy = wy / w
+            wreach = w * w / (2.0 * settings.improved_decel) * 1e3 + w * TICK_S * 1e3
+            along = dx * wux + dy * wuy
+            if along <= 0.0 or along - _TOUCH_MM > wreach:
+                continue
+            across = dx * wuy - dy * wux
+            if across * across < r2 and along - math.sqrt(r2 - across * across) < wreach:
+                return True
+            continue
+        along = dx * ux + dy * uy
+        if along <= 0.0 or along - _TOUCH_MM > reach:
+            continue
+        across = dx * uy - dy * ux
+        if across * across >= r2:
+            continue
+        if along - math.sqrt(r2 - across * across) < reach:
+            return True
+    return False
+
+
+def _hysteresis(
+    rx: float,
+    ry: float,
+    measured: float,
+    held_id: int,
+    obstacles: list[Obstacle],
+    settings: PlannerSettings,
+) -> float:
+    """The side hysteresis (rad): pi (the held side is kept while it is open) against a
+    teammate, and against any robot the robot could no longer brake short of (its circle within
+    the braking distance from the measured speed plus the clearance); else the paper's."""
+    if held_id >= OWN_ID_OFFSET:
+        return math.pi
+    if held_id < 0:
+        return settings.side_hysteresis
+    reach = (
+        measured * measured / (2.0 * settings.improved_decel) * 1e3 + settings.improved_clearance
+    )
+    for x, y, r, _e, oid in obstacles:
+        if oid == held_id and math.hypot(x - rx, y - ry) - r < reach:
+            return math.pi
+    return settings.side_hysteresis
+
+
+def _turn_cap(
+    rx: float,
+    ry: float,
+    side: int,
+    ttp_x: float,
+    ttp_y: float,
+    tx: float,
+    ty: float,
+    settings: PlannerSettings,
+) -> float:
+    """The speed (m/s) from which the robot can still brake to the corner speed at the TTP: the
+    bend beta there, taken on the radius R whose arc deviates ``turn_swing_mm`` from the corner
+    (R (1/cos(beta/2) - 1) = swing), at sqrt(a_lat R); inf when going straight."""
+    if side == 0 or not settings.turning_cap:
+        return math.inf
+    ax = ttp_x - rx
+    ay = ttp_y - ry
+    bx = tx - ttp_x
+    by = ty - ttp_y
+    la = math.hypot(ax, ay)
+    lb = math.hypot(bx, by)
+    if la < 1e-6 or lb < 1e-6:
+        return math.inf
+    cos_b = (ax * bx + ay * by) / (la * lb)
+    half = math.sqrt(max((1.0 + cos_b) * 0.5, 1e-9))  # cos(beta / 2)
+    if half >= 1.0 - 1e-9:
+        return math.inf
+    radius = settings.turn_swing_mm / (1.0 / half - 1.0)
+    corner = max(math.sqrt(settings.improved_lat_accel * radius * 1e-3), settings.turning_cap_floor)
+    lead = max(la - settings.improved_clearance, 0.0)
+    return math.sqrt(corner * corner + 2.0 * settings.improved_decel * lead * 1e-3)
+
+
+def crash_cap(
+    rx: float, ry: float, hx: float, hy: float, bodies: list[Body], settings: PlannerSettings
+) -> float:
+    """The crash rule (module docstring, 5): the highest speed (m/s) along the unit heading
+    (hx, hy) that keeps the closing component toward every robot within ``crash_range`` under
+    sqrt(crash_speed^2 + 2 a gap); 0 when one closes in faster than that on its own."""
+    reach = settings.crash_range
+    two_a = 2.0 * settings.improved_decel * 1e-3
+    cap = math.inf
+    vmin2 = settings.predict_min_speed**2
+    for x, y, vx, vy, at_contact in bodies:
+        ux = x - rx
+        uy = y - ry
+        d2 = ux * ux + uy * uy
+        if d2 >= reach * reach or d2 < 1e-6:
+            continue
+        if vx * vx + vy * vy <= vmin2 and abs(ux * hy - uy * hx) > _STANDING_MISS_MM:
+            continue  # a standing robot the heading's ray passes clear of: no touch possible
+        d = math.sqrt(d2)
+        ux /= d
+        uy /= d
+        along = hx * ux + hy * uy
+        if along <= 0.0:
+            continue
+        if at_contact > 0.0:
+            allowed = math.sqrt(at_contact * at_contact + two_a * max(d - CONTACT_MM, 0.0))
+        else:
+            allowed = math.sqrt(two_a * max(d - CONTACT_MM - _TEAM_GAP_MM, 0.0))
+        s = (allowed + vx * ux + vy * uy) / along
+        if s < cap:
+            cap = s
+    return max(cap, 0.0)
