@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass
+from typing import Any
 
 from google.protobuf.message import DecodeError
 
@@ -73,6 +74,16 @@ class RefereeState:
     blue_name: str = ""
     yellow_score: int = 0
     blue_score: int = 0
+    # Yellow cards lower these (None: the controller did not send the field).
+    yellow_max_allowed_bots: int | None = None
+    blue_max_allowed_bots: int | None = None
+    yellow_can_place_ball: bool | None = None
+    blue_can_place_ball: bool | None = None
+
+
+def _optional(team: ref_pb.Referee.TeamInfo, name: str) -> Any:
+    """A team field the controller may leave out: its value, or None."""
+    return getattr(team, name) if team.HasField(name) else None
 
 
 def _keeper(team: ref_pb.Referee.TeamInfo) -> int | None:
@@ -132,6 +143,10 @@ def decode_referee(data: bytes, t_recv_ns: int) -> tuple[RefereeState | None, st
         blue_name=msg.blue.name,
         yellow_score=msg.yellow.score,
         blue_score=msg.blue.score,
+        yellow_max_allowed_bots=_optional(msg.yellow, "max_allowed_bots"),
+        blue_max_allowed_bots=_optional(msg.blue, "max_allowed_bots"),
+        yellow_can_place_ball=_optional(msg.yellow, "can_place_ball"),
+        blue_can_place_ball=_optional(msg.blue, "can_place_ball"),
     )
     return state, None
 
@@ -237,6 +252,43 @@ class RefereeDecoder:
         return state
 
 
+@dataclass(frozen=True, slots=True)
+class TeamValues:
+    """One team's ``TeamInfo`` to encode (times in µs, as the message carries them)."""
+
+    name: str
+    score: int = 0
+    red_cards: int = 0
+    yellow_card_times_us: tuple[int, ...] = ()  # the active cards' remaining times
+    yellow_cards: int = 0
+    timeouts: int = 4
+    timeout_time_us: int = 300_000_000
+    goalkeeper: int = 0
+    foul_counter: int = 0
+    ball_placement_failures: int = 0
+    can_place_ball: bool = True
+    max_allowed_bots: int = 11
+    ball_placement_failures_reached: bool = False
+
+
+def _fill_team(team: ref_pb.Referee.TeamInfo, v: TeamValues, full: bool) -> None:
+    team.name = v.name
+    team.score = v.score
+    team.red_cards = v.red_cards
+    team.yellow_cards = v.yellow_cards
+    team.timeouts = v.timeouts
+    team.timeout_time = v.timeout_time_us
+    team.goalkeeper = v.goalkeeper
+    if not full:
+        return
+    team.yellow_card_times.extend(v.yellow_card_times_us)
+    team.foul_counter = v.foul_counter
+    team.ball_placement_failures = v.ball_placement_failures
+    team.can_place_ball = v.can_place_ball
+    team.max_allowed_bots = v.max_allowed_bots
+    team.ball_placement_failures_reached = v.ball_placement_failures_reached
+
+
 def encode_referee(
     command: str = "HALT",
     stage: str = "NORMAL_FIRST_HALF",
@@ -249,8 +301,15 @@ def encode_referee(
     yellow_goalkeeper: int = 0,
     blue_goalkeeper: int = 0,
     next_command: str | None = None,
+    yellow: TeamValues | None = None,
+    blue: TeamValues | None = None,
+    stage_time_left_us: int | None = None,
+    current_action_time_remaining_us: int | None = None,
+    status_message: str | None = None,
 ) -> bytes:
-    """``Referee`` bytes (for tests and the embedded simulator)."""
+    """``Referee`` bytes (for tests and the embedded simulator). ``yellow`` / ``blue`` give the
+    whole TeamInfo (score, cards, fouls, ``max_allowed_bots``...); without them a team is named
+    by its colour with a zero score and the given goalkeeper."""
     try:
         msg = ref_pb.Referee(stage=stage, command=command, next_command=next_command)
     except ValueError as exc:
@@ -258,20 +317,20 @@ def encode_referee(
     msg.packet_timestamp = packet_timestamp_us
     msg.command_counter = command_counter
     msg.command_timestamp = command_timestamp_us
-    for team, name, keeper in (
-        (msg.yellow, "yellow", yellow_goalkeeper),
-        (msg.blue, "blue", blue_goalkeeper),
+    for team, given, name, keeper in (
+        (msg.yellow, yellow, "yellow", yellow_goalkeeper),
+        (msg.blue, blue, "blue", blue_goalkeeper),
     ):
-        team.name = name
-        team.score = 0
-        team.red_cards = 0
-        team.yellow_cards = 0
-        team.timeouts = 4
-        team.timeout_time = 300_000_000
-        team.goalkeeper = keeper
+        _fill_team(team, given or TeamValues(name, goalkeeper=keeper), given is not None)
     if designated_position is not None:
         msg.designated_position.x = designated_position[0]
         msg.designated_position.y = designated_position[1]
     if blue_team_on_positive_half is not None:
         msg.blue_team_on_positive_half = blue_team_on_positive_half
+    if stage_time_left_us is not None:
+        msg.stage_time_left = stage_time_left_us
+    if current_action_time_remaining_us is not None:
+        msg.current_action_time_remaining = current_action_time_remaining_us
+    if status_message is not None:
+        msg.status_message = status_message
     return msg.SerializeToString()

@@ -227,3 +227,19 @@ def test_kicker_and_dribbler_only_where_the_ball_may_be_handled() -> None:
     assert not _c("kickoff_ours", kicker=False).may_touch_ball
     assert not _c("free_kick_theirs").may_touch_ball
     assert _c("free_kick_theirs", in_play=True).may_touch_ball
+
+
+def test_the_referees_max_allowed_bots_reaches_the_game_state() -> None:
+    from susano_ai.referee import TeamValues
+
+    data = encode_referee(
+        "FORCE_START",
+        command_counter=1,
+        blue=TeamValues("blue", max_allowed_bots=4, can_place_ball=False),
+        yellow=TeamValues("yellow"),
+    )
+    state, reason = decode_referee(data, 0)
+    assert state is not None, reason
+    g = GameTracker("blue", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
+    s = g.update(state, None, "negative", 0)
+    assert s.max_allowed_bots == 4 and not s.can_place_ball

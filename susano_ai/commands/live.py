@@ -24,13 +24,19 @@ def register(sub: Any) -> None:
         "send one robot to a position (running daemon)",
         "Send robot ROBOT to (X, Y) in the own frame (mm; our goal at negative x), with an\n"
         "optional final heading THETA (rad). The goal holds until another goto, `release`, or\n"
-        "halt.\n\n"
-        "example: susano-ai goto 3 -1500 200 --config sim",
+        "halt. --kick / --chip arm the kicker (m/s) and --dribbler runs the dribbler (0..1) on\n"
+        "the way: the robot kicks when the ball touches its mouth (where the rules allow it).\n\n"
+        "examples:\n"
+        "  susano-ai goto 3 -1500 200 --config sim\n"
+        "  susano-ai goto 1 200 0 0 --kick 3 --config sim",
     )
     p.add_argument("robot", type=int, help="robot id, 0-15")
     p.add_argument("x", type=float, help="target x, mm (own frame)")
     p.add_argument("y", type=float, help="target y, mm (own frame)")
     p.add_argument("theta", type=float, nargs="?", help="final heading, rad (optional)")
+    p.add_argument("--kick", type=float, metavar="M/S", help="arm a straight kick, 0-10 m/s")
+    p.add_argument("--chip", type=float, metavar="M/S", help="arm a chip kick, 0-10 m/s")
+    p.add_argument("--dribbler", type=float, metavar="LEVEL", help="run the dribbler, 0-1")
     p.set_defaults(func=_goto)
     p = subparser(
         sub,
@@ -77,6 +83,14 @@ def _goto(args: argparse.Namespace) -> int:
     req: dict[str, Any] = {"cmd": "goto", "robot": args.robot, "x": args.x, "y": args.y}
     if args.theta is not None:
         req["theta"] = args.theta
+    for name, top in (("kick", 10.0), ("chip", 10.0), ("dribbler", 1.0)):
+        value = getattr(args, name)
+        if value is None:
+            continue
+        if not (math.isfinite(value) and 0.0 <= value <= top):
+            print(f"susano-ai goto: --{name} must be from 0 to {top:g}", file=sys.stderr)
+            return 2
+        req[name] = value
     return _send(args, req)
 
 

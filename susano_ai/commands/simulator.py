@@ -5,13 +5,17 @@ from __future__ import annotations
 import argparse
 import asyncio
 import dataclasses
+import json
 import sys
 from pathlib import Path
 
 from ..config import Config, ConfigError
 from ..scenario import find_scenario
+from ..settings import Side
 from ..signals import stop_on_signals
+from ..sim.baseline import Baseline
 from ..sim.core import SimulatorCore
+from ..sim.referee import MatchReferee
 from ..sim.setup import SimSetup, setup_from_scenario
 from ..sim.simulator import Simulator, unix_epoch_ns
 from . import config_from_args, subparser
@@ -26,6 +30,12 @@ Teleports go to the control port (SimulatorCommand, sim.control_port). Vision go
 SSL_WrapperPackets on sim.vision_group:sim.vision_port (loopback by default) with noise, latency
 and loss from the [sim] settings.
 
+With --referee a game controller runs a match beside the world ([match] settings: halves,
+restarts, goals, outs, fouls, cards, ball placement) and sends Referee packets on
+referee.group:referee.port out of sim.vision_interface, about every 100 ms and at once on every
+change; --opponent baseline lets a built-in simple team play the other colour. Match events go
+to the --truth file.
+
 Without --config the shipped profile sim is used. Add --config sim-slippery after it for a
 slippery field. Ctrl-C or SIGTERM ends it (exit code 0).
 
@@ -33,6 +43,7 @@ examples:
   susano-ai simulator
   susano-ai simulator --scenario paper-fig12a --speed 2 --duration 30
   susano-ai simulator --config sim --config sim-slippery --truth t.jsonl
+  susano-ai simulator --referee --opponent baseline --truth match.jsonl
 """
 
 
@@ -62,6 +73,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="PATH",
         type=Path,
         help="write ground truth as JSON lines: every contact, poses at sim.truth_hz, a summary",
+    )
+    parser.add_argument(
+        "--referee",
+        action="store_true",
+        help="run the simulator's game controller: a match, Referee packets on multicast",
+    )
+    parser.add_argument(
+        "--opponent",
+        choices=("none", "baseline"),
+        default="none",
+        help="who drives the other team: none (static, scripted or the simulation protocol) "
+        "or baseline (the built-in simple team)",
     )
     parser.set_defaults(func=run)
 
@@ -93,6 +116,13 @@ async def _main(sim: Simulator, duration: float | None) -> None:
                 f"yellow {ports['yellow']}; own team {sim.core.own_color}; speed {sim.speed:g}x",
                 flush=True,
             )
+            if sim.referee is not None:
+                ref = sim.core.config.referee
+                print(
+                    f"referee: {ref.group}:{ref.port} via {cfg.vision_interface}, "
+                    f"opponent {'baseline' if sim.opponent is not None else 'none'}",
+                    flush=True,
+                )
             await sim.serve(duration)
         finally:
             await sim.stop()
@@ -111,12 +141,27 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"susano-ai simulator: {exc}", file=sys.stderr)
         return 2
-    sim = Simulator(core, speed=args.speed, truth_path=args.truth)
+    referee = MatchReferee.for_core(core, core.config.match) if args.referee else None
+    opponent = None
+    if args.opponent == "baseline":
+        opp_side: Side = "positive" if core.config.team.side == "negative" else "negative"
+        opponent = Baseline(core.opp_color, opp_side, core.config.geometry)
+    sim = Simulator(
+        core,
+        speed=args.speed,
+        truth_path=args.truth,
+        referee=referee,
+        opponent=opponent,
+        on_match_end=lambda summary: print(f"match: {json.dumps(summary)}", flush=True),
+    )
     try:
         asyncio.run(_main(sim, args.duration))
     except OSError as exc:
         print(f"susano-ai simulator: {exc}", file=sys.stderr)
         return 1
     summary = sim.summary()
+    match = summary.pop("match", None)
     print("simulator: " + ", ".join(f"{k} {v}" for k, v in summary.items()), flush=True)
+    if match is not None and not sim.referee_finished_reported:
+        print(f"match: {json.dumps(match)}", flush=True)
     return 0

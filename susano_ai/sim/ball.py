@@ -364,6 +364,7 @@ class Ball:
                 e = self.e_dribbler if b.dribbler[slot] > 0.0 else self.e_mouth
             self.vx -= (1.0 + e) * rel * nx
             self.vy -= (1.0 + e) * rel * ny
+            self._touch(slot, t_ns)  # a bounce off the mouth before any overlap is a touch too
 
     def _mouth(
         self,

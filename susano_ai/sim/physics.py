@@ -87,6 +87,9 @@ class Contact:
     b: tuple[TeamColor, int]
     speed: float
     distance_mm: float
+    # Each robot's speed just before the contact (m/s): the referee's "faster robot".
+    speed_a: float = 0.0
+    speed_b: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -401,7 +404,10 @@ class World:
         n = (self.pos[b] - self.pos[a]) / d if d > 1e-9 else np.array([1.0, 0.0])
         rel = float((self.vel[b] - self.vel[a]) @ n)  # < 0: approaching
         if onset:
-            self.contacts.append(Contact(self.t_ns, robot_of(a), robot_of(b), max(0.0, -rel), d))
+            va = float(np.hypot(*self.vel[a]))
+            vb = float(np.hypot(*self.vel[b]))
+            c = Contact(self.t_ns, robot_of(a), robot_of(b), max(0.0, -rel), d, va, vb)
+            self.contacts.append(c)
         mov_a = self.kind[a] != SCRIPTED
         mov_b = self.kind[b] != SCRIPTED
         overlap = lim - d

@@ -9,7 +9,12 @@
   (:attr:`Simulator.ports` says which).
 - Vision out: the core's packets, when due, on multicast ``sim.vision_group:sim.vision_port``
   out of ``sim.vision_interface``.
-- Ground truth out (optional): JSON lines, one per contact and ``sim.truth_hz`` pose lines.
+- Ground truth out (optional): JSON lines, one per contact and ``sim.truth_hz`` pose lines,
+  and with a referee one per match event (goal, out, foul, card, placement, stage).
+- Referee out (optional, ``--referee``): the game controller of ``susano_ai.sim.referee``,
+  stepped after every slice; its ``Referee`` packets go to multicast
+  ``referee.group:referee.port`` out of ``sim.vision_interface``. An optional built-in
+  opponent (``susano_ai.sim.baseline``) drives the other team every ``tick.period_ms``.
 
 The core runs at ``speed`` times real time (``sim.speed``, ``--speed``, or a SimulatorCommand's
 ``simulation_speed``), stepped in slices of at most 2 ms of simulated time between yields to the
@@ -31,9 +36,11 @@ from typing import IO, Any, cast
 from ..clock import Clock, MonotonicClock
 from ..radio.emulator import RfPayload, XBeeEmulator
 from ..settings import TeamColor
-from ..units import s_to_ns
+from ..units import ms_to_ns, s_to_ns
 from ..vision.multicast import open_multicast_sender
+from .baseline import Baseline
 from .core import SimulatorCore
+from .referee import MatchEvent, MatchReferee
 
 SLICE_NS = 2_000_000
 
@@ -77,6 +84,13 @@ class TruthWriter:
         self.period_ns = round(1e9 / hz) if hz > 0 else 0
         self.next_ns = 0
         self.contacts_written = 0
+        self.events_written = 0
+
+    def write_events(self, events: list[MatchEvent]) -> None:
+        """One line per referee event: ``{"t": s, "event": {...}}``."""
+        for ev in events:
+            self.fh.write(json.dumps({"t": round(ev.t_ns * 1e-9, 6), "event": ev.as_json()}) + "\n")
+            self.events_written += 1
 
     def write(self, core: SimulatorCore) -> None:
         contacts = core.contacts
@@ -127,8 +141,20 @@ class Simulator:
         clock: Clock | None = None,
         speed: float | None = None,
         truth_path: Path | None = None,
+        referee: MatchReferee | None = None,
+        opponent: Baseline | None = None,
+        on_match_end: Callable[[dict[str, Any]], None] | None = None,
     ) -> None:
         self.core = core
+        self.referee = referee
+        self.opponent = opponent
+        self.on_match_end = on_match_end
+        self._match_over = False
+        self.referee_sent = 0
+        self.referee_errors = 0
+        self._referee_sock: socket.socket | None = None
+        self._opponent_period_ns = ms_to_ns(core.config.tick.period_ms)
+        self._next_opponent_ns = 0
         self.sim = core.config.sim
         self.clock = clock or MonotonicClock()
         self.speed = speed if speed is not None else self.sim.speed
@@ -185,6 +211,8 @@ class Simulator:
                 self._transports.append(transport)
                 self.ports[name] = transport.get_extra_info("sockname")[1]
             self._vision_sock = open_multicast_sender(sim.vision_interface, ttl=1, loop=True)
+            if self.referee is not None:
+                self._referee_sock = open_multicast_sender(sim.vision_interface, ttl=1, loop=True)
             if self.truth_path is not None:
                 self._truth = TruthWriter(self.truth_path, sim.truth_hz)
         except BaseException:
@@ -201,6 +229,9 @@ class Simulator:
         if self._vision_sock is not None:
             self._vision_sock.close()
             self._vision_sock = None
+        if self._referee_sock is not None:
+            self._referee_sock.close()
+            self._referee_sock = None
         await self.emulator.stop()
         port_file = self.emulator.port_file
         if self._started and port_file is not None:
@@ -278,8 +309,36 @@ class Simulator:
                     self.vision_sent += 1
                 except OSError:
                     self.vision_errors += 1
+        self._match()
         if self._truth is not None:
             self._truth.write(self.core)
+            if self.referee is not None:
+                self._truth.write_events(self.referee.drain_events())
+
+    def _match(self) -> None:
+        """The referee's packets, then the built-in opponent's commands when due."""
+        ref = self.referee
+        if ref is None:
+            return
+        t = self.core.t_ns
+        packets = ref.step(t, self.core)
+        sock = self._referee_sock
+        if sock is not None:
+            address = (self.core.config.referee.group, self.core.config.referee.port)
+            for packet in packets:
+                try:
+                    sock.sendto(packet, address)
+                    self.referee_sent += 1
+                except OSError:
+                    self.referee_errors += 1
+        if ref.finished and not self._match_over:
+            self._match_over = True
+            if self.on_match_end is not None:
+                self.on_match_end(ref.summary())
+        if self.opponent is not None and t >= self._next_opponent_ns:
+            self._next_opponent_ns = t + self._opponent_period_ns
+            taker = ref.restart.team if ref.restart is not None else None
+            self.opponent.drive(self.core, ref.command, ref.ball_in_play, taker)
 
     # -- inputs ----------------------------------------------------------------------------
 
@@ -294,6 +353,19 @@ class Simulator:
         return handle
 
     def summary(self) -> dict[str, Any]:
+        out = self._counters()
+        if self.referee is not None:
+            out["referee_sent"] = self.referee_sent
+            out["referee_errors"] = self.referee_errors
+            out["match"] = self.referee.summary()
+        return out
+
+    @property
+    def referee_finished_reported(self) -> bool:
+        """The match ended and ``on_match_end`` was told."""
+        return self._match_over
+
+    def _counters(self) -> dict[str, Any]:
         c = self.core.counters
         return {
             "sim_time_s": round(self.core.t_ns * 1e-9, 3),
