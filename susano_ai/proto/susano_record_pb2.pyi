@@ -187,7 +187,7 @@ class LinkStatus(_message.Message):
     def __init__(self, backend: _Optional[str] = ..., state: _Optional[str] = ..., counters: _Optional[_Mapping[str, int]] = ...) -> None: ...
 
 class TickRecord(_message.Message):
-    __slots__ = ("tick", "t_ns", "scheduled_ns", "lateness_ns", "predict_ns", "vision_age_ns", "safety", "referee_command", "world", "decisions", "radio_frames", "link", "stage_ns", "counts", "errors", "game_state", "constraints")
+    __slots__ = ("tick", "t_ns", "scheduled_ns", "lateness_ns", "predict_ns", "vision_age_ns", "safety", "referee_command", "world", "decisions", "radio_frames", "link", "stage_ns", "counts", "errors", "game_state", "constraints", "intents")
     class StageNsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -219,6 +219,7 @@ class TickRecord(_message.Message):
     ERRORS_FIELD_NUMBER: _ClassVar[int]
     GAME_STATE_FIELD_NUMBER: _ClassVar[int]
     CONSTRAINTS_FIELD_NUMBER: _ClassVar[int]
+    INTENTS_FIELD_NUMBER: _ClassVar[int]
     tick: int
     t_ns: int
     scheduled_ns: int
@@ -236,7 +237,30 @@ class TickRecord(_message.Message):
     errors: _containers.RepeatedScalarFieldContainer[str]
     game_state: str
     constraints: _containers.RepeatedCompositeFieldContainer[RobotConstraints]
-    def __init__(self, tick: _Optional[int] = ..., t_ns: _Optional[int] = ..., scheduled_ns: _Optional[int] = ..., lateness_ns: _Optional[int] = ..., predict_ns: _Optional[int] = ..., vision_age_ns: _Optional[int] = ..., safety: _Optional[str] = ..., referee_command: _Optional[str] = ..., world: _Optional[_Union[World, _Mapping]] = ..., decisions: _Optional[_Iterable[_Union[Decision, _Mapping]]] = ..., radio_frames: _Optional[_Iterable[bytes]] = ..., link: _Optional[_Union[LinkStatus, _Mapping]] = ..., stage_ns: _Optional[_Mapping[str, int]] = ..., counts: _Optional[_Mapping[str, int]] = ..., errors: _Optional[_Iterable[str]] = ..., game_state: _Optional[str] = ..., constraints: _Optional[_Iterable[_Union[RobotConstraints, _Mapping]]] = ...) -> None: ...
+    intents: _containers.RepeatedCompositeFieldContainer[RobotIntent]
+    def __init__(self, tick: _Optional[int] = ..., t_ns: _Optional[int] = ..., scheduled_ns: _Optional[int] = ..., lateness_ns: _Optional[int] = ..., predict_ns: _Optional[int] = ..., vision_age_ns: _Optional[int] = ..., safety: _Optional[str] = ..., referee_command: _Optional[str] = ..., world: _Optional[_Union[World, _Mapping]] = ..., decisions: _Optional[_Iterable[_Union[Decision, _Mapping]]] = ..., radio_frames: _Optional[_Iterable[bytes]] = ..., link: _Optional[_Union[LinkStatus, _Mapping]] = ..., stage_ns: _Optional[_Mapping[str, int]] = ..., counts: _Optional[_Mapping[str, int]] = ..., errors: _Optional[_Iterable[str]] = ..., game_state: _Optional[str] = ..., constraints: _Optional[_Iterable[_Union[RobotConstraints, _Mapping]]] = ..., intents: _Optional[_Iterable[_Union[RobotIntent, _Mapping]]] = ...) -> None: ...
+
+class RobotIntent(_message.Message):
+    __slots__ = ("robot_id", "role", "skill", "phase", "target_x", "target_y", "kick", "chip", "dribbler")
+    ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
+    ROLE_FIELD_NUMBER: _ClassVar[int]
+    SKILL_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    TARGET_X_FIELD_NUMBER: _ClassVar[int]
+    TARGET_Y_FIELD_NUMBER: _ClassVar[int]
+    KICK_FIELD_NUMBER: _ClassVar[int]
+    CHIP_FIELD_NUMBER: _ClassVar[int]
+    DRIBBLER_FIELD_NUMBER: _ClassVar[int]
+    robot_id: int
+    role: str
+    skill: str
+    phase: str
+    target_x: float
+    target_y: float
+    kick: float
+    chip: float
+    dribbler: float
+    def __init__(self, robot_id: _Optional[int] = ..., role: _Optional[str] = ..., skill: _Optional[str] = ..., phase: _Optional[str] = ..., target_x: _Optional[float] = ..., target_y: _Optional[float] = ..., kick: _Optional[float] = ..., chip: _Optional[float] = ..., dribbler: _Optional[float] = ...) -> None: ...
 
 class RobotConstraints(_message.Message):
     __slots__ = ("robot_id", "names")

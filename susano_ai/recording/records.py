@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from ..field import FieldGeometry
 from ..planner.types import BodyVelocity, Decision
 from ..proto import susano_record_pb2 as pb
-from ..tick.record import LinkStatus, RawDatagram, TickRecord
+from ..tick.record import LinkStatus, RawDatagram, RobotIntent, TickRecord
 from ..world import BallState, RobotState, WorldState
 
 # ---------------------------------------------------------------------------------------------
@@ -178,6 +178,12 @@ def tick_to_proto(rec: TickRecord) -> pb.TickRecord:
     )
     for rid in sorted(rec.constraints):
         out.constraints.add(robot_id=rid, names=rec.constraints[rid])
+    for i in rec.intents:
+        out.intents.add(
+            robot_id=i.robot_id, role=i.role, skill=i.skill, phase=i.phase,
+            target_x=i.target_x, target_y=i.target_y, kick=i.kick, chip=i.chip,
+            dribbler=i.dribbler,
+        )  # fmt: skip
     if rec.world is not None:
         _fill_world(out.world, rec.world)
     for d in rec.decisions:
@@ -272,6 +278,20 @@ def proto_to_tick(m: pb.TickRecord) -> TickRecord:
         errors=tuple(m.errors),
         game_state=m.game_state,
         constraints={c.robot_id: tuple(c.names) for c in m.constraints},
+        intents=tuple(
+            RobotIntent(
+                i.robot_id,
+                i.role,
+                i.skill,
+                i.phase,
+                i.target_x,
+                i.target_y,
+                i.kick,
+                i.chip,
+                i.dribbler,
+            )
+            for i in m.intents
+        ),
     )
 
 

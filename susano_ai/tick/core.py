@@ -46,6 +46,7 @@ from .constraints import (
 from .game import GameState, GameTracker
 from .goals import ControlCommand, GoalBook
 from .ingest import Ingest
+from .play import GameLayer
 from .record import (
     SAFETY_HALT,
     SAFETY_OK,
@@ -55,6 +56,7 @@ from .record import (
     TOPIC_REFEREE,
     TOPIC_VISION,
     LinkStatus,
+    RobotIntent,
     TickRecord,
 )
 
@@ -122,6 +124,7 @@ class TickOutput:
     events: tuple[SafetyEvent, ...] = field(default=())  # safety transitions (log these)
     game_state: str = ""  # docs/rules.md
     constraints: Mapping[int, tuple[str, ...]] = field(default_factory=dict)  # names per robot
+    intents: tuple[RobotIntent, ...] = ()  # the game layer's role, skill, intent (docs/play.md)
 
     def record(
         self,
@@ -153,6 +156,7 @@ class TickOutput:
             errors=self.errors + tuple(errors),
             game_state=self.game_state,
             constraints=self.constraints,
+            intents=self.intents,
         )
 
 
@@ -228,7 +232,11 @@ class TickCore:
         self.perf_ns = perf_ns
         self._plan = planner
         self.ingest = Ingest(cfg)
-        formations = cfg.goals.formations if cfg.goals.source == "formation" else {}
+        source = cfg.goals.source
+        formations = cfg.goals.formations if source in ("formation", "play") else {}
+        # the game layer (docs/play.md), between the live commands and the formations
+        self.layer = GameLayer(cfg.play, cfg.planner.heading_gain) if source == "play" else None
+        self._intents: tuple[RobotIntent, ...] = ()
         self.goals = GoalBook(
             formations, keeper_id=cfg.team.keeper_id, ball_relative=cfg.goals.ball_relative
         )
@@ -289,8 +297,9 @@ class TickCore:
             self._known_ids.update(r.id for r in world.own)
             stale = self._stale_robots(world, t_ns)
         active: dict[int, tuple[str, ...]] = {}
+        self._intents = ()
         if safety == SAFETY_OK and world is not None:
-            decisions, commands = self._plan_robots(world, game, stale, errors, active)
+            decisions, commands = self._plan_robots(world, game, stale, errors, active, stage)
         else:
             decisions, commands = [], {}
             self._states.clear()  # a fresh start (SP0 ramp) once moving is allowed again
@@ -330,6 +339,7 @@ class TickCore:
             events=self._transitions(conditions, stale),
             game_state=game.state,
             constraints=active,
+            intents=self._intents,
         )
 
     def _stale_robots(self, world: WorldState, t_ns: int) -> frozenset[int]:
@@ -366,6 +376,7 @@ class TickCore:
         stale: frozenset[int],
         errors: list[str],
         active: dict[int, tuple[str, ...]],
+        stage: dict[str, int],
     ) -> tuple[list[Decision], dict[int, RobotCommand]]:
         """A goal for every controlled robot, made legal by the rules layer, then the planner
         for each. A robot the rules stop, one without a goal or a legal point, a stale one (no
@@ -379,6 +390,8 @@ class TickCore:
         # in a STOP that announces a restart, the restart's formation (within the STOP rules)
         formation = game.next_state if game.state == "stop" and game.next_state else game.state
         goals = self.goals.goals(ids, formation, ball=ball, keeper_id=game.keeper_id)
+        if self.layer is not None and not self.goals.halted:
+            goals = self._play_goals(world, game, stale, ids, goals, stage, errors)
         kicker = _kicker(goals, game, ball)
         rules = self._cfg.rules
         ranks = excess_ranks(ids, game.keeper_id, game.max_allowed_bots, rules.excess_robots)
@@ -447,6 +460,34 @@ class TickCore:
                 stop=decision.settled and not (goal.kick or goal.chip or goal.dribbler),
             )
         return decisions, commands
+
+    def _play_goals(
+        self,
+        world: WorldState,
+        game: GameState,
+        stale: frozenset[int],
+        ids: Sequence[int],
+        goals: dict[int, Goal],
+        stage: dict[str, int],
+        errors: list[str],
+    ) -> dict[int, Goal]:
+        """The game layer's goals over the formations; a live goto for a robot still wins. A
+        game layer that fails leaves this tick to the formations (the error is recorded)."""
+        assert self.layer is not None
+        p0 = self.perf_ns()
+        fresh = [rid for rid in ids if rid not in stale]
+        try:
+            played, intents = self.layer.step(world, game, fresh)
+        except Exception as exc:  # a bug: the robots still get the formation's goals
+            errors.append(f"play: {type(exc).__name__}: {exc}")
+            self.counts["play_errors"] += 1
+            played, intents = {}, ()
+        live = self.goals.live_goals()
+        self._intents = tuple(i for i in intents if i.robot_id not in live)
+        stage["play"] = self.perf_ns() - p0
+        out = {**goals, **played}
+        out.update({rid: g for rid, g in live.items() if rid in out or rid in ids})
+        return out
 
     def _limits(self, c: Constraints, f: FieldGeometry) -> Limits:
         """The planner's view of the constraints: the speed cap, the ball's disc (the planner

@@ -27,6 +27,7 @@ __all__ = [
     "TOPIC_VISION",
     "LinkStatus",
     "RawDatagram",
+    "RobotIntent",
     "TickRecord",
 ]
 
@@ -46,6 +47,23 @@ SAFETY_VISION_STALE = "vision_stale"
 SAFETY_HALT = "halt"
 SAFETY_SHUTDOWN = "shutdown"
 SAFETY_STATES = (SAFETY_OK, SAFETY_VISION_STALE, SAFETY_HALT, SAFETY_SHUTDOWN)
+
+
+@dataclass(frozen=True, slots=True)
+class RobotIntent:
+    """What the game layer (docs/play.md) made of one robot this tick: its role, skill and the
+    skill's phase, the skill's target point (mm) and the kick, chip (m/s) and dribbler (0..1)
+    it asked for (before the rules layer)."""
+
+    robot_id: int
+    role: str
+    skill: str
+    phase: str
+    target_x: float
+    target_y: float
+    kick: float = 0.0
+    chip: float = 0.0
+    dribbler: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +94,8 @@ class TickRecord:
     # recordings made before the rules layer).
     game_state: str = ""
     constraints: Mapping[int, tuple[str, ...]] = field(default_factory=dict)
+    # Per robot the game layer's role, skill and intent (empty unless goals.source = "play").
+    intents: tuple[RobotIntent, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,199 @@
+"""The game layer's skills in the pure simulator core with the real tick core, in stepped time
+(docs/play.md): a rolling ball is received, a ball behind the robot is fetched from behind
+without touching it first, the keeper blocks a straight shot."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from susano_ai.config import Config, load_config
+from susano_ai.datagram import Datagram
+from susano_ai.sim.core import SimulatorCore
+from susano_ai.sim.setup import OpponentStart, RobotStart, SimSetup
+from susano_ai.tick.core import TickCore, TickInputs, TickOutput
+from susano_ai.units import ms_to_ns, s_to_ns
+
+
+def config(*overrides: str) -> Config:
+    return load_config(["sim"], ["goals.source=play", *overrides])
+
+
+class Loop:
+    """The simulator and the tick core back to back on one stepped clock."""
+
+    def __init__(self, setup: SimSetup, *overrides: str) -> None:
+        self.cfg = config(*overrides)
+        self.sim = SimulatorCore(self.cfg, setup)
+        self.tick = TickCore(self.cfg)
+        self.period = ms_to_ns(self.cfg.tick.period_ms)
+        self.t = 0
+        self.k = 0
+        self.outputs: list[TickOutput] = []
+
+    def run(
+        self,
+        seconds: float,
+        each: Callable[[Loop], bool] | None = None,
+        referee: Callable[[Loop], bytes] | None = None,
+    ) -> bool:
+        """Tick for ``seconds`` (``referee``: a referee packet every tick); stop early (True)
+        when ``each`` says so."""
+        end = self.t + s_to_ns(seconds)
+        while self.t < end:
+            self.sim.run_until(self.t)
+            packets = self.sim.due_packets(self.t)
+            ref = [Datagram(self.t, referee(self), "")] if referee is not None else []
+            inputs = TickInputs(vision=[Datagram(self.t, p, "") for p in packets], referee=ref)
+            out = self.tick.step(self.k, self.t, inputs)
+            self.outputs.append(out)
+            for frame in out.frames:
+                self.sim.receive_radio(frame)
+            self.t += self.period
+            self.k += 1
+            if each is not None and each(self):
+                return True
+        return False
+
+    def robot(self, rid: int) -> tuple[float, float, float]:
+        pose = self.sim.pose("blue", rid)
+        assert pose is not None
+        return pose.x, pose.y, pose.theta
+
+
+def test_a_ball_rolling_across_is_received() -> None:
+    loop = Loop(SimSetup(own=(RobotStart(1, 0.0, 0.0, -math.pi / 2),), ball=None))
+    loop.run(4.0)  # no ball: the robot takes its formation spot
+    rx, ry, _ = loop.robot(1)
+    # a ball rolling across, 2.5 m/s, passing 250 mm beside the robot
+    loop.sim.world.place_ball(rx + 400.0, ry - 2500.0, -0.15, 2.5, roll=True)
+
+    def held(lp: Loop) -> bool:
+        b = lp.sim.ball_state()
+        return b is not None and b.holder == ("blue", 1)
+
+    assert loop.run(3.0, held), "the robot never got the rolling ball on its dribbler"
+    intent = loop.outputs[-1].intents[0]
+    assert intent.robot_id == 1 and intent.role == "attacker"
+
+
+def test_a_ball_behind_the_robot_is_fetched_from_behind_without_touching_it_first() -> None:
+    # the robot faces the opponent goal with the ball 400 mm behind it
+    loop = Loop(SimSetup(own=(RobotStart(1, -1000.0, 0.0, 0.0),), ball=(-1400.0, 0.0)))
+    first_touch: list[tuple[float, float, float]] = []
+
+    def touched(lp: Loop) -> bool:
+        if lp.sim.last_touch() == ("blue", 1):
+            first_touch.append(lp.robot(1))
+            return True
+        return False
+
+    assert loop.run(8.0, touched), "the robot never touched the ball"
+    x, _, theta = first_touch[0]
+    b = loop.sim.ball_state()
+    assert b is not None
+    # it touched the ball from behind (the side away from the goal it kicks at), facing it
+    assert x < b.x - 50.0 and abs(math.remainder(theta, math.tau)) < 0.4
+    phases = {i.phase for o in loop.outputs for i in o.intents}
+    assert "around" in phases and "push" in phases
+
+
+def test_the_keeper_blocks_a_straight_shot_at_5_m_s_from_4_m() -> None:
+    cfg = config()
+    gx = -cfg.geometry.half_length
+    loop = Loop(SimSetup(own=(RobotStart(0, gx + 300.0, 0.0, 0.0),), ball=(gx + 4000.0, 0.0)))
+    loop.run(1.5)  # the keeper takes its place on the arc
+    # a shot from 4 m at a point 500 mm off the goal centre
+    bx, by = gx + 4000.0, -300.0
+    dx, dy = gx - bx, 500.0 - by
+    d = math.hypot(dx, dy)
+    loop.sim.world.place_ball(bx, by, 5.0 * dx / d, 5.0 * dy / d)
+    loop.sim.events()
+    loop.run(2.0)
+    assert not [e for e in loop.sim.events() if e.kind == "goal"]
+    assert loop.sim.last_touch() == ("blue", 0)
+    phases = {i.phase for o in loop.outputs for i in o.intents if i.robot_id == 0}
+    assert "block" in phases
+
+
+def test_the_game_layer_is_deterministic_and_records_every_robot() -> None:
+    wall = tuple(OpponentStart(i, 4200.0, -800.0 + 400.0 * i, math.pi) for i in range(3))
+    own = tuple(RobotStart(i, -3000.0 + 400.0 * i, 1000.0 - 300.0 * i, 0.0) for i in range(5))
+
+    def run() -> list[tuple[object, ...]]:
+        loop = Loop(SimSetup(own=own, opponents=wall, ball=(-300.0, 200.0)))
+        loop.run(2.0)
+        return [(o.commands, o.intents) for o in loop.outputs]
+
+    first = run()
+    assert first == run()
+    intents = first[-1][1]
+    assert isinstance(intents, tuple)
+    roles = sorted(i.role for i in intents)
+    assert roles == ["attacker", "defender", "defender", "keeper", "supporter"]
+
+
+def test_kick_and_chip_speeds_follow_the_ball_model() -> None:
+    from susano_ai.tick.play.geometry import chip_height_mm, chip_speed, kick_speed_for
+
+    # a pass over 3 m arriving at 1.5 m/s needs more than 1.5 m/s, and farther needs more
+    near = kick_speed_for(3000.0, 1.5, 0.35, 6.0)
+    far = kick_speed_for(5000.0, 1.5, 0.35, 6.0)
+    assert 1.5 < near < far <= 6.0
+    # a chip over a robot 1 m ahead clears it over its whole width
+    angle = math.radians(45.0)
+    v = chip_speed(1000.0, 4000.0, angle, 180.0, 6.0, 90.0)
+    assert v is not None
+    assert chip_height_mm(910.0, v, angle) > 180.0 and chip_height_mm(1090.0, v, angle) > 180.0
+
+
+def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> None:
+    from susano_ai.referee import encode_referee
+
+    loop = Loop(
+        SimSetup(own=(RobotStart(1, -1500.0, 0.0, 0.0),), ball=(0.0, 500.0)),
+        "referee.enabled=true",
+    )
+    target = (1500.0, -1000.0)  # the designated position (vision frame = ours here)
+
+    def referee(lp: Loop) -> bytes:
+        return encode_referee(
+            "BALL_PLACEMENT_BLUE",
+            command_counter=1,
+            packet_timestamp_us=lp.t // 1000,
+            command_timestamp_us=0,
+            designated_position=target,
+        )
+
+    done: list[float] = []
+
+    def placed(lp: Loop) -> bool:
+        b = lp.sim.ball_state()
+        x, y, _ = lp.robot(1)
+        assert b is not None
+        ok = math.hypot(b.x - target[0], b.y - target[1]) < 150.0 and math.hypot(b.vx, b.vy) < 0.05
+        if ok and math.hypot(x - b.x, y - b.y) > 500.0 + 90.0:
+            done.append(lp.t * 1e-9)
+            return True
+        return False
+
+    assert loop.run(15.0, placed, referee=referee), "the ball was not placed within 15 s"
+    phases = [i.phase for o in loop.outputs for i in o.intents if i.robot_id == 1]
+    assert "carry" in phases and "release" in phases and phases[-1] == "leave"
+
+
+def test_with_the_goal_closed_the_attacker_passes_and_a_mate_receives() -> None:
+    # opponents shoulder to shoulder across the goal mouth: no open shot, no chip over them
+    wall = tuple(OpponentStart(i, 5600.0, -720.0 + 180.0 * i, math.pi) for i in range(9))
+    own = (RobotStart(1, 500.0, 0.0, 0.0), RobotStart(2, 2500.0, -2500.0, 0.0))
+    loop = Loop(SimSetup(own=own, opponents=wall, ball=(900.0, 0.0)))
+    passed: list[int] = []
+
+    def received(lp: Loop) -> bool:
+        intents = lp.outputs[-1].intents
+        passed.extend(i.robot_id for i in intents if i.skill == "pass" and i.kick > 0.0)
+        b = lp.sim.ball_state()
+        return bool(passed) and b is not None and b.holder == ("blue", 2)
+
+    assert loop.run(15.0, received), f"no pass received (passes armed by {set(passed)})"
+    assert set(passed) == {1}
