@@ -4,7 +4,8 @@ One filter per robot (team colour, id) and one for the ball, fed by every camera
 overlap of two cameras is one robot with two measurements. Each filter is a constant-velocity
 Kalman filter, run as independent 2-state (position, velocity) filters per axis in plain floats
 (x, y in mm and the orientation in rad with wrapped innovations); that is exact for a diagonal
-measurement noise and several times faster than numpy for 2x2 matrices. Process noise is a
+measurement noise and several times faster than numpy for 2x2 matrices. The x and y filters always
+have the same covariance, so it is kept once. Process noise is a
 piecewise-constant white acceleration (``robot_accel_noise``, ``ball_accel_noise``).
 
 Measurements are stamped with the frame's ``stamp_ns``, on the injected clock the tick uses: the
@@ -40,6 +41,7 @@ _BALL_GATE_SPEED = 12000.0
 # Initial velocity uncertainty of a new filter (mm/s, rad/s).
 _INIT_SPEED_SD = 3000.0
 _INIT_OMEGA_SD = 10.0
+_NEVER_NS = 2**63  # later than any time
 
 
 def _wrap(angle: float) -> float:
@@ -79,11 +81,34 @@ class _Axis:
 
 
 class _Track:
-    __slots__ = ("a", "has_angle", "last_seen_ns", "outliers", "t_ns", "x", "y")
+    """One robot's or the ball's filter: x and y share one covariance (pp, pv, vv). Both axes
+    start with the same, advance with the same time step and noise and are corrected with the
+    same measurement noise, so their covariances are always equal: it is kept, and computed,
+    once (a third of the filter's arithmetic, which runs for every detection)."""
+
+    __slots__ = (
+        "a",
+        "has_angle",
+        "last_seen_ns",
+        "outliers",
+        "pp",
+        "pv",
+        "px",
+        "py",
+        "t_ns",
+        "vv",
+        "vx",
+        "vy",
+    )
 
     def __init__(self, x: float, y: float, angle: float | None, t_ns: int, r: float, ra: float):
-        self.x = _Axis(x, r, _INIT_SPEED_SD**2)
-        self.y = _Axis(y, r, _INIT_SPEED_SD**2)
+        self.px = x
+        self.py = y
+        self.vx = 0.0
+        self.vy = 0.0
+        self.pp = r
+        self.pv = 0.0
+        self.vv = _INIT_SPEED_SD**2
         self.a = _Axis(angle if angle is not None else 0.0, ra, _INIT_OMEGA_SD**2)
         self.has_angle = angle is not None
         self.t_ns = t_ns
@@ -91,17 +116,39 @@ class _Track:
         self.outliers = 0
 
     def advance(self, t_ns: int, q: float, qa: float) -> None:
+        """To ``t_ns`` (:meth:`_Axis.advance` for x and y at once, the same operations)."""
         dt = (t_ns - self.t_ns) * 1e-9
         if dt > 0.0:
-            self.x.advance(dt, q)
-            self.y.advance(dt, q)
+            dt2 = dt * dt
+            pv, vv = self.pv, self.vv
+            self.px += self.vx * dt
+            self.py += self.vy * dt
+            self.pp += 2.0 * dt * pv + dt2 * vv + q * dt2 * dt2 * 0.25
+            self.pv = pv + (dt * vv + q * dt2 * dt * 0.5)
+            self.vv = vv + q * dt2
             self.a.advance(dt, qa)
             self.a.p = _wrap(self.a.p)
             self.t_ns = t_ns
 
+    def correct(self, x: float, y: float, r: float) -> None:
+        """A position measurement (:meth:`_Axis.correct` for x and y at once)."""
+        pp, pv = self.pp, self.pv
+        s = pp + r
+        k0 = pp / s
+        k1 = pv / s
+        ix = x - self.px
+        iy = y - self.py
+        self.px += k0 * ix
+        self.vx += k1 * ix
+        self.py += k0 * iy
+        self.vy += k1 * iy
+        self.vv -= k1 * pv
+        self.pv = pv * (1.0 - k0)
+        self.pp = pp * (1.0 - k0)
+
     def distance_to(self, x: float, y: float, t_ns: int) -> float:
         dt = max(0.0, (t_ns - self.t_ns) * 1e-9)
-        return math.hypot(self.x.p + self.x.v * dt - x, self.y.p + self.y.v * dt - y)
+        return math.hypot(self.px + self.vx * dt - x, self.py + self.vy * dt - y)
 
 
 def side_from_referee(color: TeamColor, blue_team_on_positive_half: bool) -> Side:
@@ -124,6 +171,8 @@ class Tracker:
         self._qa = tracker.robot_angular_accel_noise**2
         self._qb = (tracker.ball_accel_noise * 1000.0) ** 2
         self._forget_ns = s_to_ns(tracker.forget_s)
+        # No robot's last_seen_ns is below this (it only grows; a new filter lowers it).
+        self._seen_floor_ns = _NEVER_NS
 
     # -- inputs ----------------------------------------------------------------------------
 
@@ -150,6 +199,7 @@ class Tracker:
         track = self._robots.get(key)
         if track is None:
             self._robots[key] = _Track(x, y, angle, t, self._r, self._ra)
+            self._seen_floor_ns = min(self._seen_floor_ns, t)
             return
         gate = self.settings.merge_distance_mm + _ROBOT_GATE_SPEED * max(
             0.0, (t - track.last_seen_ns) * 1e-9
@@ -159,6 +209,7 @@ class Tracker:
             self.counts["robot_outlier"] += 1
             if track.outliers >= self.settings.outlier_resets:
                 self._robots[key] = _Track(x, y, angle, t, self._r, self._ra)
+                self._seen_floor_ns = min(self._seen_floor_ns, t)
                 self.counts["robot_reset"] += 1
             return
         self._correct(track, x, y, angle, t, self._q, self._qa)
@@ -174,8 +225,7 @@ class Tracker:
         qa: float,
     ) -> None:
         track.advance(t, q, qa)
-        track.x.correct(x - track.x.p, self._r)
-        track.y.correct(y - track.y.p, self._r)
+        track.correct(x, y, self._r)
         if angle is not None:
             if track.has_angle:
                 track.a.correct(_wrap(angle - track.a.p), self._ra)
@@ -208,9 +258,13 @@ class Tracker:
 
     def _forget(self, t: int) -> None:
         limit = t - self._forget_ns
-        stale = [key for key, track in self._robots.items() if track.last_seen_ns < limit]
-        for key in stale:
-            del self._robots[key]
+        if limit > self._seen_floor_ns:  # else no robot can be stale: skip the scan
+            stale = [key for key, track in self._robots.items() if track.last_seen_ns < limit]
+            for key in stale:
+                del self._robots[key]
+            self._seen_floor_ns = min(
+                (track.last_seen_ns for track in self._robots.values()), default=_NEVER_NS
+            )
         if self._ball is not None and self._ball.last_seen_ns < limit:
             self._ball = None
 
@@ -240,32 +294,24 @@ class Tracker:
     @staticmethod
     def _robot_state(rid: int, track: _Track, t_ns: int, flip: bool) -> RobotState:
         dt = (t_ns - track.t_ns) * 1e-9
-        x = track.x.p + track.x.v * dt
-        y = track.y.p + track.y.v * dt
-        vx = track.x.v * 1e-3
-        vy = track.y.v * 1e-3
+        x = track.px + track.vx * dt
+        y = track.py + track.vy * dt
+        vx = track.vx * 1e-3
+        vy = track.vy * 1e-3
         omega = track.a.v if track.has_angle else 0.0
         theta = track.a.p + omega * dt if track.has_angle else 0.0
         if flip:
             x, y, vx, vy, theta = -x, -y, -vx, -vy, theta + math.pi
-        return RobotState(
-            id=rid,
-            x=x,
-            y=y,
-            theta=_wrap(theta),
-            vx=vx,
-            vy=vy,
-            omega=omega,
-            last_seen_ns=track.last_seen_ns,
-        )
+        # positional (id, x, y, theta, vx, vy, omega, last_seen_ns): cheaper than keywords
+        return RobotState(rid, x, y, _wrap(theta), vx, vy, omega, track.last_seen_ns)
 
     @staticmethod
     def _ball_state(track: _Track, t_ns: int, flip: bool) -> BallState:
         dt = (t_ns - track.t_ns) * 1e-9
-        x = track.x.p + track.x.v * dt
-        y = track.y.p + track.y.v * dt
-        vx = track.x.v * 1e-3
-        vy = track.y.v * 1e-3
+        x = track.px + track.vx * dt
+        y = track.py + track.vy * dt
+        vx = track.vx * 1e-3
+        vy = track.vy * 1e-3
         if flip:
             x, y, vx, vy = -x, -y, -vx, -vy
         return BallState(x=x, y=y, vx=vx, vy=vy, last_seen_ns=track.last_seen_ns)

@@ -17,11 +17,14 @@ def test_tick_bench_reports_lateness_stages_and_the_os_waits(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     argv = ["bench", "tick", "--seconds", "0.3", "--runs", "1", "--record", "--json"]
-    assert main(argv) == 0
-    lines = [json.loads(line) for line in capsys.readouterr().out.strip().splitlines()]
-    floor, run, summary = lines[0]["machine"], lines[1], lines[-1]["summary"]["adaptive spin"]
+    assert main([*argv, "--profile", "--top", "5"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    floor, run, summary = report["machine"], report["runs"][0], report["summary"]["adaptive spin"]
     assert floor["seconds"] == 0.3 and floor["gaps_over_1ms"] >= 0
-    assert lines[-1]["machine"] == floor
+    assert report["ticks"] == run["ticks"] and report["goals"] == "formation"
+    assert 0 < report["p50_ms"] <= report["p99_ms"] <= report["max_ms"]
+    assert set(report["stage_p50_us"]) >= {"ingest", "predict", "plan", "encode", "tick"}
+    assert len(report["profile"]) == 5 and report["profile"][0]["own_us_per_tick"] > 0
     passes = run["gc_between_ticks"]["collections"]
     assert len(passes) == 3 and min(passes) >= 0
     assert run["ticks"] >= 15 and run["robots_planned"] == 11
@@ -56,7 +59,9 @@ def test_tick_bench_refuses_a_run_of_no_length(capsys: pytest.CaptureFixture[str
 def test_tick_bench_with_the_automatic_garbage_collector(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    argv = ["bench", "tick", "--seconds", "0.2", "--runs", "1", "--json"]
+    argv = ["bench", "tick", "--seconds", "0.2", "--runs", "1", "--json", "--goals", "idle"]
     assert main([*argv, "--set", "tick.gc_between_ticks=false"]) == 0
-    run = json.loads(capsys.readouterr().out.strip().splitlines()[1])
+    report = json.loads(capsys.readouterr().out)
+    run = report["runs"][0]
     assert run["gc_between_ticks"] is None and run["ticks"] >= 10
+    assert report["goals"] == "idle" and run["robots_planned"] == 11

@@ -7,6 +7,15 @@ not counted) and, with ``--record``, the real MCAP recorder writing to a tempora
 ``asyncio.sleep`` waiter (no spin) to show what spinning buys. Reported per run and as the median
 over runs: lateness p50 / p99 / max, late ticks, each stage's p50 / p99, and CPU use.
 
+``--goals SOURCE`` picks the goal source (``goals.source``, default the config's): with "play" the
+game layer chooses every robot's goal; with any other source the bench sends each robot a live
+goto, so that all 11 are planned. ``--profile`` adds one more run with cProfile switched on around
+each tick only (not the waiting) and prints the functions with the most own time; its timings are
+not mixed with the measured runs. ``--json`` prints one object: ``ticks``, ``p50_ms``, ``p99_ms``,
+``max_ms`` of the whole tick (median over runs of each run's percentile; max over runs),
+``cpu_p50_ms`` / ``cpu_p99_ms`` (the tick's thread CPU time: on a shared machine the wall time
+also holds the waits for a CPU), ``stage_p50_us``, each run and the summary.
+
 Stalls (ticks over 1 ms late) are set against what the program cannot control: first a bare
 clock-reading loop measures the machine's own gaps (the floor), then each stall is checked
 against the run-queue wait and host steal Linux reports for it, and the garbage collector's
@@ -17,10 +26,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import cProfile
 import json
 import math
 import multiprocessing
 import os
+import pstats
 import sys
 import tempfile
 import time
@@ -54,7 +65,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--compare", action="store_true", help="also run plain asyncio.sleep (no spin)"
     )
-    parser.add_argument("--json", action="store_true", help="one JSON line per run + summary")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--goals",
+        metavar="SOURCE",
+        default=None,
+        help="goals.source for the run (default: the config's); play: the game layer's goals",
+    )
+    parser.add_argument(
+        "--profile",
+        action="store_true",
+        help="one more run under cProfile: the functions with the most own time",
+    )
+    parser.add_argument("--top", type=int, default=25, help="functions listed by --profile")
 
 
 STALL_NS = 1_000_000  # a tick this late counts as a stall and gets explained, or not
@@ -140,8 +163,24 @@ def _packets(seconds: float, field: Any) -> list[tuple[int, list[bytes]]]:
     return out
 
 
+def live_gotos(cfg: Config) -> list[ControlCommand]:
+    """The bench's goals: a live goto for each of the 11 robots, unless the game layer (goals
+    source "play") chooses them."""
+    if cfg.goals.source == "play":
+        return []
+    return [
+        ControlCommand("goto", robot=i, x=3000.0 - 500.0 * i, y=-3000.0 + 500.0 * i)
+        for i in range(11)
+    ]
+
+
 async def _one_run(
-    cfg: Config, seconds: float, spin_us: float, record: bool, tmp: Path
+    cfg: Config,
+    seconds: float,
+    spin_us: float,
+    record: bool,
+    tmp: Path,
+    profiler: cProfile.Profile | None = None,
 ) -> dict[str, Any]:
     sys.setswitchinterval(SWITCH_INTERVAL_S)  # as the daemon does (service/app.py)
     core = TickCore(cfg, perf_ns=time.perf_counter_ns)
@@ -167,15 +206,13 @@ async def _one_run(
     last: list[tuple[int, int] | None] = [probe.sample()]
     lost = {"runqueue_ns": 0, "steal_ns": 0, "explained": 0}
     cursor = 0
-    goals = [
-        ControlCommand("goto", robot=i, x=3000.0 - 500.0 * i, y=-3000.0 + 500.0 * i)
-        for i in range(11)
-    ]
+    goals = live_gotos(cfg)
 
     async def on_tick(timing: TickTiming) -> bool:
         nonlocal cursor, goals
         now = timing.start_ns
         t0 = time.perf_counter_ns()
+        c0 = time.thread_time_ns()
         sample = probe.sample()
         if sample is not None and last[0] is not None and now >= warm_ns:
             runqueue, steal = (a - b for a, b in zip(sample, last[0], strict=True))
@@ -190,6 +227,8 @@ async def _one_run(
             cursor += 1
         inputs = TickInputs(vision=due, control=goals)
         goals = []
+        if profiler is not None and now >= warm_ns:
+            profiler.enable()
         out, _ = run_tick(
             core,
             timing.index,
@@ -200,6 +239,8 @@ async def _one_run(
             send=lambda _out: NO_LINK,
             sink=recorder,
         )
+        if profiler is not None:
+            profiler.disable()
         planned_counts.append(tuple(d.robot_id for d in out.decisions))
         if now >= warm_ns:
             if not lat:
@@ -208,6 +249,7 @@ async def _one_run(
             for k, v in out.stage_ns.items():
                 stages[k].append(v)
             stages["tick"].append(time.perf_counter_ns() - t0)
+            stages["tick_cpu"].append(time.thread_time_ns() - c0)
         return now < end
 
     with pacer:
@@ -227,7 +269,11 @@ async def _one_run(
         "late": sched.stats.late,
         "missed": sched.stats.missed,
         "stages_us": {
-            k: {"p50": percentile(v, 50) / 1e3, "p99": percentile(v, 99) / 1e3}
+            k: {
+                "p50": percentile(v, 50) / 1e3,
+                "p99": percentile(v, 99) / 1e3,
+                "max": max(v, default=0) / 1e3,
+            }
             for k, v in sorted(stages.items())
         },
         "cpu_percent": 100.0 * cpu / wall,
@@ -259,22 +305,33 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds <= 0 or args.runs < 1:
         print("susano-ai bench tick: --seconds must be positive and --runs at least 1")
         return 2
+    if args.goals is not None:
+        args.overrides = [*args.overrides, f"goals.source={args.goals}"]
     cfg = config_from_args(args, default_profiles=("sim",))
+    report = measure(cfg, args, quiet=args.json)
+    if args.json:
+        print(json.dumps(report))
+    return 0
+
+
+def measure(cfg: Config, args: argparse.Namespace, *, quiet: bool = False) -> dict[str, Any]:
+    """The runs ``args`` asks for (``seconds``, ``runs``, ``load``, ``record``, ``compare``,
+    ``profile``, ``top``), printed as they go unless ``quiet``; returns the one JSON object."""
+    say = (lambda _text: None) if quiet else print
     waiters = [cfg.tick.spin_us] + ([0.0] if args.compare else [])
     load = None
     if args.load:
         load = multiprocessing.get_context("spawn").Process(target=_spin_forever, daemon=True)
         load.start()
     results: dict[float, list[dict[str, Any]]] = {w: [] for w in waiters}
+    profile: list[dict[str, Any]] = []
     try:
         floor = _machine_gaps(min(args.seconds, 5.0))
-        if args.json:
-            print(json.dumps({"machine": floor}))
-        else:
-            print(
-                f"machine floor: a bare clock-reading loop for {floor['seconds']:.0f} s saw "
-                f"{floor['gaps_over_1ms']} gaps over 1 ms, the longest {floor['max_gap_us']:.0f} us"
-            )
+        say(
+            f"goals: {cfg.goals.source}\n"
+            f"machine floor: a bare clock-reading loop for {floor['seconds']:.0f} s saw "
+            f"{floor['gaps_over_1ms']} gaps over 1 ms, the longest {floor['max_gap_us']:.0f} us"
+        )
         with tempfile.TemporaryDirectory() as tmp:
             for spin in waiters:
                 for _ in range(args.runs):
@@ -282,10 +339,17 @@ def run(args: argparse.Namespace) -> int:
                     res["load"] = bool(args.load)
                     res["record"] = bool(args.record)
                     results[spin].append(res)
-                    if args.json:
-                        print(json.dumps(res))
-                    else:
+                    if not quiet:
                         _print_run(res)
+            if getattr(args, "profile", False):
+                profiler = cProfile.Profile()
+                spin = waiters[0]
+                res = asyncio.run(
+                    _one_run(cfg, args.seconds, spin, args.record, Path(tmp), profiler)
+                )
+                profile = top_functions(profiler, args.top, res["ticks"])
+                if not quiet:
+                    _print_profile(profile, res["ticks"])
     finally:
         if load is not None:
             load.terminate()
@@ -302,9 +366,35 @@ def run(args: argparse.Namespace) -> int:
         }
         for w in waiters
     }
-    if args.json:
-        print(json.dumps({"summary": summary, "machine": floor}))
-    else:
+    main = results[waiters[0]]
+    tick = [r["stages_us"]["tick"] for r in main]
+    stage_names = sorted({k for r in main for k in r["stages_us"]})
+    report = {
+        "goals": cfg.goals.source,
+        "ticks": sum(r["ticks"] for r in main),
+        "p50_ms": median([t["p50"] for t in tick]) / 1e3,
+        "p99_ms": median([t["p99"] for t in tick]) / 1e3,
+        "max_ms": max(t["max"] for t in tick) / 1e3,
+        "cpu_p50_ms": median([r["stages_us"]["tick_cpu"]["p50"] for r in main]) / 1e3,
+        "cpu_p99_ms": median([r["stages_us"]["tick_cpu"]["p99"] for r in main]) / 1e3,
+        "p50_ms_range": [min(t["p50"] for t in tick) / 1e3, max(t["p50"] for t in tick) / 1e3],
+        "p99_ms_range": [min(t["p99"] for t in tick) / 1e3, max(t["p99"] for t in tick) / 1e3],
+        "stage_p50_us": {
+            k: median([r["stages_us"][k]["p50"] for r in main if k in r["stages_us"]])
+            for k in stage_names
+        },
+        "stage_p99_us": {
+            k: median([r["stages_us"][k]["p99"] for r in main if k in r["stages_us"]])
+            for k in stage_names
+        },
+        "load": bool(args.load),
+        "record": bool(args.record),
+        "machine": floor,
+        "runs": [r for w in waiters for r in results[w]],
+        "summary": summary,
+        "profile": profile,
+    }
+    if not quiet:
         print(f"\nmedian over runs (load: {bool(args.load)}, record: {bool(args.record)}):")
         for name, s in summary.items():
             print(
@@ -314,7 +404,52 @@ def run(args: argparse.Namespace) -> int:
                 f"\n{'':>18}stalls over 1 ms: {s['stalls_over_1ms']} in all, "
                 f"{_fmt(s['stalls_explained'])} of them at least half OS waits"
             )
-    return 0
+        lo50, hi50 = report["p50_ms_range"]
+        lo99, hi99 = report["p99_ms_range"]
+        print(
+            f"  whole tick: p50 {report['p50_ms']:.3f} ms ({lo50:.3f}-{hi50:.3f}), "
+            f"p99 {report['p99_ms']:.3f} ms ({lo99:.3f}-{hi99:.3f}), "
+            f"max {report['max_ms']:.3f} ms over {report['ticks']} ticks; its CPU time "
+            f"(the thread's, without the waits for a CPU): p50 {report['cpu_p50_ms']:.3f} ms, "
+            f"p99 {report['cpu_p99_ms']:.3f} ms"
+        )
+    return report
+
+
+def top_functions(profiler: cProfile.Profile, top: int, ticks: int) -> list[dict[str, Any]]:
+    """The ``top`` functions by own time (cProfile's tottime), per tick in microseconds."""
+    stats = pstats.Stats(profiler)
+    rows = []
+    for (path, line, name), (_cc, calls, own, cum, _callers) in stats.stats.items():  # type: ignore[attr-defined]
+        rows.append(
+            {
+                "function": f"{_short(path)}:{line}({name})",
+                "calls_per_tick": calls / max(ticks, 1),
+                "own_us_per_tick": own * 1e6 / max(ticks, 1),
+                "cum_us_per_tick": cum * 1e6 / max(ticks, 1),
+            }
+        )
+    rows.sort(key=lambda r: -float(r["own_us_per_tick"]))
+    return rows[:top]
+
+
+def _short(path: str) -> str:
+    marker = f"{os.sep}susano_ai{os.sep}"
+    return "susano_ai/" + path.split(marker, 1)[1] if marker in path else path
+
+
+def _print_profile(rows: list[dict[str, Any]], ticks: int) -> None:
+    total = sum(float(r["own_us_per_tick"]) for r in rows)
+    print(
+        f"\nprofile (cProfile, {ticks} ticks; its overhead inflates the times, compare them "
+        f"with each other): top {len(rows)} by own time, {total:.0f} us a tick in all"
+    )
+    print(f"  {'own us/tick':>11} {'cum us/tick':>11} {'calls/tick':>10}  function")
+    for r in rows:
+        print(
+            f"  {r['own_us_per_tick']:11.1f} {r['cum_us_per_tick']:11.1f} "
+            f"{r['calls_per_tick']:10.1f}  {r['function']}"
+        )
 
 
 def _print_run(res: dict[str, Any]) -> None:

@@ -98,9 +98,13 @@ class DecoderLimits:
         )
 
 
-def _wrap(angle: float) -> float:
-    """``angle`` in [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def _unit(value: float) -> float:
+    """A finite ``value`` clamped to [0, 1] (as ``min(max(value, 0.0), 1.0)``, -0.0 kept)."""
+    return 0.0 if value < 0.0 else (1.0 if value > 1.0 else value)
 
 
 class VisionDecoder:
@@ -113,6 +117,21 @@ class VisionDecoder:
         self.rejections: Counter[str] = Counter()
         self.accepted: Counter[str] = Counter()
         self.clocks: dict[int, SourceClock] = {}
+        self._bounds_key: tuple[FieldGeometry, DecoderLimits] | None = None
+        self._bounds_value = (0.0, 0.0, 0.0, 0.0)
+
+    def _bounds(self) -> tuple[float, float, float, float]:
+        """Where a detection may be: the field's outer area grown by ``outside_margin_mm``, as
+        ``(x_lo, x_hi, y_lo, y_hi)`` (the sums ``Rect.contains`` makes), for the current field
+        and limits; computed again only when either is replaced."""
+        field, limits = self.field, self.limits
+        key = self._bounds_key
+        if key is None or key[0] is not field or key[1] is not limits:
+            area = field.outer_area()
+            m = limits.outside_margin_mm
+            self._bounds_value = (area.x_min - m, area.x_max + m, area.y_min - m, area.y_max + m)
+            self._bounds_key = (field, limits)
+        return self._bounds_value
 
     def decode(self, data: bytes, t_recv_ns: int) -> list[VisionFrame]:
         packet = wrap_pb.SSL_WrapperPacket()
@@ -164,8 +183,7 @@ class VisionDecoder:
         else:
             reject[verdict] += 1
             return None
-        area = self.field.outer_area()
-        margin = self.limits.outside_margin_mm
+        x_lo, x_hi, y_lo, y_hi = bounds = self._bounds()
         balls: list[DetectedBall] = []
         for b in d.balls:
             if not (b.HasField("x") and b.HasField("y") and b.HasField("confidence")):
@@ -175,10 +193,10 @@ class VisionDecoder:
             if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(conf)):
                 reject["non_finite"] += 1
                 continue
-            if not area.contains(x, y, margin):
+            if not (x_lo <= x <= x_hi and y_lo <= y <= y_hi):
                 reject["outside_field"] += 1
                 continue
-            balls.append(DetectedBall(x, y, min(max(conf, 0.0), 1.0)))
+            balls.append(DetectedBall(x, y, _unit(conf)))
         self.accepted["detection"] += 1
         return CameraFrame(
             camera_id=camera,
@@ -187,15 +205,19 @@ class VisionDecoder:
             t_sent_ns=s_to_ns(t_sent),
             t_recv_ns=t_recv_ns,
             balls=tuple(balls),
-            yellow=self._robots(d.robots_yellow),
-            blue=self._robots(d.robots_blue),
+            yellow=self._robots(d.robots_yellow, bounds),
+            blue=self._robots(d.robots_blue, bounds),
             t_stamp_ns=clock.stamp(t_capture_ns, t_recv_ns, self.limits.delay_jitter_ns),
         )
 
-    def _robots(self, robots: Sequence[det_pb.SSL_DetectionRobot]) -> tuple[DetectedRobot, ...]:
+    def _robots(
+        self,
+        robots: Sequence[det_pb.SSL_DetectionRobot],
+        bounds: tuple[float, float, float, float],
+    ) -> tuple[DetectedRobot, ...]:
         reject = self.rejections
-        area = self.field.outer_area()
-        margin = self.limits.outside_margin_mm
+        x_lo, x_hi, y_lo, y_hi = bounds
+        isfinite = math.isfinite
         good: dict[int, DetectedRobot] = {}
         duplicates: set[int] = set()
         for r in robots:
@@ -209,15 +231,15 @@ class VisionDecoder:
                 continue
             rid, x, y, conf = r.robot_id, r.x, r.y, r.confidence
             orientation: float | None = r.orientation if r.HasField("orientation") else None
-            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(conf)) or (
-                orientation is not None and not math.isfinite(orientation)
+            if not (isfinite(x) and isfinite(y) and isfinite(conf)) or (
+                orientation is not None and not isfinite(orientation)
             ):
                 reject["non_finite"] += 1
                 continue
             if rid > MAX_ROBOT_ID:
                 reject["bad_robot_id"] += 1
                 continue
-            if not area.contains(x, y, margin):
+            if not (x_lo <= x <= x_hi and y_lo <= y <= y_hi):
                 reject["outside_field"] += 1
                 continue
             if rid in duplicates:
@@ -229,8 +251,8 @@ class VisionDecoder:
                 reject["duplicate_id"] += 2
                 continue
             if orientation is not None:
-                orientation = _wrap(orientation)
-            good[rid] = DetectedRobot(rid, x, y, orientation, min(max(conf, 0.0), 1.0))
+                orientation = (orientation + _PI) % _TWO_PI - _PI  # in [-pi, pi)
+            good[rid] = DetectedRobot(rid, x, y, orientation, _unit(conf))
         return tuple(good.values())
 
     # -- geometry --------------------------------------------------------------------------
