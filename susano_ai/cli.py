@@ -14,7 +14,18 @@ from collections.abc import Sequence
 from . import __version__
 
 # Command modules, in the order --help lists them.
-COMMAND_MODULES = ("sim", "run", "live", "world", "simulator", "replay", "plot", "bench", "config")
+COMMAND_MODULES = (
+    "sim",
+    "run",
+    "live",
+    "world",
+    "simulator",
+    "replay",
+    "inspect",
+    "plot",
+    "bench",
+    "config",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -30,7 +30,9 @@ from .settings import (
     FieldSettings,
     GoalSettings,
     LogSettings,
+    MatchSettings,
     PlannerSettings,
+    PlaySettings,
     RadioSettings,
     RecordingSettings,
     RefereeSettings,
@@ -80,10 +82,12 @@ class Config:
     safety: SafetySettings
     rules: RulesSettings
     goals: GoalSettings
+    play: PlaySettings
     control: ControlSettings
     recording: RecordingSettings
     sim: SimSettings
     log: LogSettings
+    match: MatchSettings
     geometry: FieldGeometry
     sources: tuple[str, ...] = ()
 

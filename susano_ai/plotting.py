@@ -110,3 +110,28 @@ def _line(s: Stroke) -> dict[str, Any]:
     if s.zorder is not None:
         kw["zorder"] = s.zorder
     return kw
+
+
+def draw_clearance(
+    ax: Any,
+    x: float,
+    y: float,
+    r_cr: float,
+    e_cr: float,
+    *,
+    body_radius: float | None = None,
+    color: str = "goldenrod",
+    label: str | None = None,
+) -> list[Circle]:
+    """An obstacle's R_CR circle (solid) and E_CR circle (dashed) at (x, y) mm, the paper's
+    collision and escape radii, and its body (filled) when ``body_radius`` is given; returns the
+    patches added (R_CR first)."""
+    patches = [
+        Circle((x, y), r_cr, fill=False, color=color, lw=1.2, zorder=4, label=label),
+        Circle((x, y), e_cr, fill=False, color=color, lw=0.8, ls="--", zorder=4),
+    ]
+    if body_radius is not None:
+        patches.append(Circle((x, y), body_radius, color=color, alpha=0.6, zorder=4))
+    for p in patches:
+        ax.add_patch(p)
+    return patches

@@ -49,6 +49,10 @@ class ReplayResult:
     complete_file: bool = True
     source_error: str = ""
     compared: bool = True  # False for league logs: there is no recorded decision to compare
+    # League logs: records of a type replay does not use, by type; and the time gaps skipped
+    # (start, end ns: no packet for longer than ``max_gap_ns``, so no tick was run in between).
+    skipped_types: dict[int, int] = field(default_factory=dict)
+    gaps: list[tuple[int, int]] = field(default_factory=list)
 
     @property
     def all_identical(self) -> bool:
@@ -88,8 +92,11 @@ def replay_recording(
     recorder: TickRecorder | None = None,
     *,
     max_differences: int = 10,
+    on_tick: Callable[[TickRecord], None] | None = None,
 ) -> ReplayResult:
-    """Re-run every recorded tick of an MCAP recording and compare it with the recording."""
+    """Re-run every recorded tick of an MCAP recording and compare it with the recording.
+
+    ``on_tick`` sees each replayed tick record (progress, a summary); it changes nothing."""
     reader = RecordingReader(path)
     topics = [TOPIC_TICK, TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL]
     ticks: list[TickRecord] = []
@@ -122,6 +129,8 @@ def replay_recording(
             shutdown=rec.safety == "shutdown",
         )
         result.ticks += 1
+        if on_tick is not None:
+            on_tick(mine)
         diff = _difference(rec, decisions, out, mine)
         if diff is None:
             result.identical += 1
@@ -176,8 +185,15 @@ def replay_league_log(
     path: Path,
     cfg: Config,
     recorder: TickRecorder | None = None,
+    *,
+    max_gap_ns: int | None = None,
+    on_tick: Callable[[TickRecord], None] | None = None,
 ) -> tuple[ReplayResult, int]:
-    """Tick through a league log file on the configured period; returns (result, packets)."""
+    """Tick through a league log file on the configured period; returns (result, packets).
+
+    With ``max_gap_ns``, a stretch without packets longer than that is skipped (the grid
+    resumes at the next packet, in phase) instead of ticked through, and listed in
+    ``result.gaps``; None ticks through every gap. ``on_tick`` sees each tick record."""
     reader = LogReader(path)
     period = ms_to_ns(cfg.tick.period_ms)
     core = TickCore(cfg)
@@ -187,12 +203,12 @@ def replay_league_log(
     pending_r: list[Datagram] = []
     next_tick: int | None = None
     index = 0
-    for t_ns, kind, data in _log_inputs(reader):
+    for t_ns, kind, data in _log_inputs(reader, result.skipped_types):
         if next_tick is None:
             next_tick = t_ns + period
         while t_ns > next_tick:
             inputs = TickInputs(vision=pending_v, referee=pending_r)
-            run_tick(
+            _, mine = run_tick(
                 core,
                 index,
                 next_tick,
@@ -206,6 +222,11 @@ def replay_league_log(
             result.ticks += 1
             index += 1
             next_tick += period
+            if on_tick is not None:
+                on_tick(mine)
+            if max_gap_ns is not None and t_ns - next_tick > max_gap_ns:
+                result.gaps.append((next_tick - period, t_ns))
+                next_tick += -(-(t_ns - next_tick) // period) * period  # first grid time >= t_ns
         # A league log does not say who sent a packet: the sender is left empty.
         (pending_v if kind == LOG_VISION else pending_r).append(Datagram(t_ns, data, ""))
         packets += 1
@@ -214,7 +235,9 @@ def replay_league_log(
     return result, packets
 
 
-def _log_inputs(reader: LogReader) -> Iterator[tuple[int, int, bytes]]:
+def _log_inputs(reader: LogReader, skipped: dict[int, int]) -> Iterator[tuple[int, int, bytes]]:
     for record in reader:
         if record.type in (LOG_VISION, LOG_REFEREE):
             yield record.t_ns, record.type, record.payload
+        else:
+            skipped[record.type] = skipped.get(record.type, 0) + 1

@@ -27,6 +27,7 @@ def rng(default: Any, lo: float | None = None, hi: float | None = None) -> Any:
 
 TeamColor = Literal["blue", "yellow"]
 Side = Literal["negative", "positive"]
+PlannerMode = Literal["paper", "improved"]
 
 
 @dataclass(frozen=True)
@@ -204,6 +205,38 @@ class PlannerSettings:
     # faster than predict_min_speed (m/s; tracker noise on a standing robot stays below it).
     predict_horizon_s: float = rng(1.0, 0.0, 5.0)
     predict_min_speed: float = rng(0.2, 0.0, 10.0)
+    # Which planner runs: "paper" (the TDP's method with the additions above) or "improved"
+    # (docs/planner.md: tighter tangents, a bang-bang speed profile, swept moving obstacles,
+    # teammates' planned paths, the crash-rule cap).
+    mode: PlannerMode = "paper"
+    # Improved mode: every robot is kept this far (centre to centre, mm) from our centre, and the
+    # tangent is drawn on a circle improved_tangent_extra (mm) larger.
+    improved_clearance: float = rng(290.0, 1.0, 2000.0)
+    improved_tangent_extra: float = rng(25.0, 0.0, 500.0)
+    # Improved mode: the clearance round a moving robot grows by predict_margin_per_s (mm per
+    # second of prediction) and by speed_margin_s (mm per mm/s of its speed, i.e. seconds).
+    predict_margin_per_s: float = rng(250.0, 0.0, 5000.0)
+    speed_margin_s: float = rng(0.04, 0.0, 2.0)
+    # Improved mode: acceleration of the commanded speed, braking deceleration toward the
+    # target and lateral acceleration allowed in a turn (m/s^2); final-approach gain (1/s).
+    improved_accel: float = rng(3.0, 0.0, 50.0)
+    improved_decel: float = rng(2.7, 0.0, 50.0)
+    improved_lat_accel: float = rng(2.4, 0.0, 50.0)
+    improved_final_gain: float = rng(7.0, 0.0, 100.0)
+    # Improved mode: the commanded speed falls by at most this much per second (m/s^2; the
+    # robot cannot brake harder), except under the closing, crash and rule caps (at once).
+    improved_brake: float = rng(3.5, 0.0, 1000.0)
+    # Improved mode: a bend at the TTP is taken on the arc that cuts this far (mm) inside its
+    # corner, at the lateral acceleration above.
+    turn_swing_mm: float = rng(40.0, 1.0, 5000.0)
+    # Improved mode, the crash rule (RULES.md): within crash_range (mm, centre to centre) of
+    # another robot, the component of the relative velocity along the line between the centres
+    # stays under crash_speed (m/s; the rule's 1.5 minus a margin) at a touch, and under
+    # sqrt(crash_speed^2 + 2 improved_decel gap) before it.
+    crash_speed: float = rng(1.2, 0.0, 1.5)
+    crash_range: float = rng(600.0, 0.0, 5000.0)
+    # Improved mode: a teammate's track is swept at most this far ahead (s): they re-plan too.
+    team_horizon_s: float = rng(0.5, 0.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -336,8 +369,9 @@ class GoalSettings:
     """Where robots go. ``source`` picks the goal source used at start."""
 
     # formation: spots per game state below; scenario: the targets of goals.scenario; idle: only
-    # live commands.
-    source: Literal["formation", "scenario", "idle"] = "formation"
+    # live commands; play: the game layer (skills, roles and plays: docs/play.md), with the
+    # formations for any robot it leaves without a goal.
+    source: Literal["formation", "scenario", "idle", "play"] = "formation"
     # A scenario file (same format as the benchmark's) when source = "scenario".
     scenario: str = ""
     # Per game state (docs/rules.md: halt, stop, kickoff, kickoff_theirs_prepare, free_kick,
@@ -346,6 +380,48 @@ class GoalSettings:
     # Formations whose spots are offsets from the ball (mm), for the robots other than the
     # keeper; the rules then move them to legal places.
     ball_relative: tuple[str, ...] = ("stop", "free_kick", "penalty")
+
+
+@dataclass(frozen=True)
+class PlaySettings:
+    """The game layer (docs/play.md): skills, roles and plays, when goals.source = "play"."""
+
+    # Field robots (not the keeper) that defend the goal while we play, when there are enough.
+    defenders: int = rng(2, 0, 10)
+    # Radius of the keeper's arc about the goal centre (mm).
+    keeper_arc_mm: float = rng(500.0, 100.0, 2000.0)
+    # Speed a pass should have when it reaches the receiver (m/s).
+    pass_arrival_speed: float = rng(1.5, 0.3, 5.0)
+    # Kick speed of a shot (m/s): the rules allow 6.5 m/s; keep a margin below it.
+    shot_speed: float = rng(6.0, 1.0, 6.5)
+    # The hardest kick the layer ever asks for (m/s); a pass needing more is not played.
+    max_kick_speed: float = rng(6.0, 1.0, 6.5)
+    # A shot is taken from within this distance of the opponent goal (mm).
+    shot_range_mm: float = rng(6000.0, 500.0, 20000.0)
+    # The widest open angle to the goal (rad) below which a pass is preferred to a shot.
+    shot_min_angle: float = rng(0.08, 0.0, 1.0)
+    # Distance from the robot's centre to its front, where the ball sits at the mouth (mm).
+    mouth_mm: float = rng(80.0, 0.0, 200.0)
+    # Get the ball: the robot lines up this far behind the ball before going in (mm).
+    behind_mm: float = rng(250.0, 120.0, 1000.0)
+    # Rolling deceleration of the ball the layer predicts with (m/s^2).
+    ball_decel: float = rng(0.35, 0.0, 5.0)
+    # Speed the layer assumes a robot covers ground at, for times to the ball (m/s).
+    robot_speed: float = rng(2.0, 0.1, 6.0)
+    # Dribbling: the turn rate kept while the robot holds the ball (rad/s; the simulator loses
+    # it above sim.dribbler_max_turn).
+    dribble_turn_rate: float = rng(3.0, 0.1, 20.0)
+    # Chip: the launch angle above the ground (deg; the robot's sim.chip_angle_deg) and the
+    # height the ball must clear over a blocker (mm).
+    chip_angle_deg: float = rng(45.0, 1.0, 89.0)
+    chip_clear_mm: float = rng(180.0, 0.0, 1000.0)
+    # Role hysteresis: a new attacker must reach the ball this much sooner (s) to take over.
+    attacker_hysteresis_s: float = rng(0.3, 0.0, 5.0)
+    # Supporter spots: a new spot must score this much better to replace the held one.
+    spot_hysteresis: float = rng(0.15, 0.0, 10.0)
+    # Ball placement: where the placer leaves the ball, and how far it backs off after (mm).
+    placement_tolerance_mm: float = rng(100.0, 10.0, 150.0)
+    placement_leave_mm: float = rng(600.0, 100.0, 2000.0)
 
 
 @dataclass(frozen=True)
@@ -507,13 +583,65 @@ class RulesSettings:
     excess_robots: Literal["highest_ids", "lowest_ids"] = "highest_ids"
 
 
+@dataclass(frozen=True)
+class MatchSettings:
+    """The simulator's game controller (``susano-ai simulator --referee``, ``sim --match``,
+    ``bench match``; docs/simulator.md). Times are match times (s), distances mm."""
+
+    # Length of each half (s of playing time: the clock runs only while the ball is in play).
+    half_s: float = rng(300.0, 1.0, 3600.0)
+    # Length of the half-time break (s; 0: the second half follows at once).
+    half_time_s: float = rng(300.0, 0.0, 3600.0)
+    # How long STOP lasts before the next restart is commanded (s): robots get into place.
+    stop_s: float = rng(3.0, 0.0, 60.0)
+    # How long a PREPARE_KICKOFF or PREPARE_PENALTY lasts before NORMAL_START (s).
+    prepare_s: float = rng(3.0, 0.0, 60.0)
+    # FORCE_START after this long when the kicker has not kicked after NORMAL_START (s).
+    force_start_s: float = rng(10.0, 0.5, 120.0)
+    # A free kick counts as in play after this long without a kick (s; Division A: 5).
+    free_kick_s: float = rng(5.0, 0.5, 60.0)
+    # A penalty kick must be finished within this long (s).
+    penalty_s: float = rng(10.0, 1.0, 60.0)
+    # The simulator places the ball itself (a teleport) instead of commanding BALL_PLACEMENT.
+    auto_placement: bool = True
+    # Ball placement by a team: time allowed (s), tolerance around the target (mm), the ball at
+    # rest below this speed (m/s), and the earliest continue after the command (s).
+    placement_timeout_s: float = rng(30.0, 1.0, 300.0)
+    placement_tolerance_mm: float = rng(150.0, 1.0, 2000.0)
+    placement_rest_speed: float = rng(0.05, 0.0, 5.0)
+    placement_min_s: float = rng(2.0, 0.0, 60.0)
+    # Crashes (BOT_CRASH_UNIQUE / DRAWN) stop the game for a free kick to the other team, as
+    # issue 12 asks; false: a non-stopping foul (counted only), as the 2026 rules have it.
+    crash_stops: bool = True
+    # Robots per team on the field (max_allowed_bots without cards: 11 in Division A).
+    max_robots: int = rng(11, 1, 16)
+    # Yellow card lifetime (s of playing time).
+    yellow_card_s: float = rng(120.0, 1.0, 3600.0)
+    # Timeouts per team, their total time (s), and how long one requested timeout lasts (s).
+    timeouts: int = rng(4, 0, 100)
+    timeout_total_s: float = rng(300.0, 0.0, 3600.0)
+    timeout_s: float = rng(30.0, 1.0, 3600.0)
+    # Referee packets are sent this often (ms; the real game controller: about 100) and at once
+    # on every change.
+    packet_period_ms: float = rng(100.0, 10.0, 1000.0)
+    # The fouls that concern robots are checked this often (ms).
+    check_period_ms: float = rng(10.0, 1.0, 100.0)
+    # Team names in the Referee packets.
+    blue_name: str = "blue"
+    yellow_name: str = "yellow"
+    # Which team takes the first kick-off (the other takes the second half's).
+    first_kickoff: Literal["blue", "yellow"] = "blue"
+
+
 __all__ = [
     "ControlSettings",
     "FieldSettings",
     "GoalSettings",
     "LogSettings",
+    "MatchSettings",
     "Path",
     "PlannerSettings",
+    "PlaySettings",
     "RadioSettings",
     "RecordingSettings",
     "RefereeSettings",

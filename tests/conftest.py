@@ -7,7 +7,12 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
+from collections.abc import Iterator
 from typing import Any
+
+import pytest
+import structlog
 
 from susano_ai.datagram import Datagram
 from susano_ai.recording.writer import RecorderStats
@@ -107,3 +112,15 @@ class ListRecorder:
 
     def stats(self) -> RecorderStats:
         return RecorderStats(path="")
+
+
+@pytest.fixture(autouse=True)
+def _logging_as_it_was() -> Iterator[None]:
+    """A test that configures logging (susano_ai.logs.configure_logging, in-process commands)
+    leaves it as it found it: structlog's defaults and the root logger's handlers and level."""
+    root = logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    yield
+    structlog.reset_defaults()
+    root.handlers[:] = handlers
+    root.setLevel(level)

@@ -707,9 +707,16 @@ def test_scene_is_written_at_scene_hz(tmp_path: Path) -> None:
     write_recording(path, 125, scene_hz=15.0)  # 2 s of ticks at 16 ms
     got = read_recording(path, topics=[TOPIC_SCENE])
     n = got.report.topic_counts[TOPIC_SCENE]
-    assert 25 <= n <= 32
+    assert n == 30  # 15 Hz on a fixed grid over 1.984 s (not 12.5 Hz: 80 ms between pictures)
     times = [m.log_time_ns for m in got.messages]
-    assert all(b - a >= 1e9 / 15 for a, b in itertools.pairwise(times))
+    # each picture at the first tick at or after its due time: never more than a tick late
+    assert all(1e9 / 15 - 16e6 <= b - a <= 1e9 / 15 + 16e6 for a, b in itertools.pairwise(times))
+    assert all(
+        e.lifetime.ToNanoseconds() > 0
+        for m in got.messages
+        for e in m.message.entities
+        if e.id != "field"
+    )
     assert all(isinstance(m.message, SceneUpdate) for m in got.messages)
 
 

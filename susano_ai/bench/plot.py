@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 from matplotlib.collections import LineCollection
 from matplotlib.patches import Circle
 
-from ..plotting import PAPER_STYLE, draw_field
+from ..plotting import PAPER_STYLE, draw_clearance, draw_field
 from ..scenario import Scenario
 from ..settings import PlannerSettings
 from .harness import RunResult
@@ -35,10 +35,7 @@ def plot_run(scn: Scenario, result: RunResult, settings: PlannerSettings, path: 
             if moving:
                 ax.plot([p[0] for p in tr], [p[1] for p in tr], color="goldenrod", lw=0.8, ls=":")
             x, y = tr[-1] if moving else tr[0]
-            ax.add_patch(Circle((x, y), settings.r_cr, fill=False, color="goldenrod", lw=1.2))
-            ax.add_patch(
-                Circle((x, y), settings.e_cr, fill=False, color="goldenrod", lw=0.8, ls="--")
-            )
+            draw_clearance(ax, x, y, settings.r_cr, settings.e_cr)
             ax.add_patch(Circle((x, y), scn.field.robot_radius, color="gold", alpha=0.8))
         for r in scn.robots[1:]:
             ax.plot(*r.start, marker="o", color="tab:blue", ms=4, alpha=0.5)
@@ -84,8 +81,9 @@ def plot_run(scn: Scenario, result: RunResult, settings: PlannerSettings, path: 
         ax.set_title(
             f"{scn.name}: {'reached' if result.reached else 'NOT reached'} in "
             f"{result.time_s:.2f} s (bound {result.bound_s:.2f} s, ratio {ratio:.2f})\n"
-            f"path {result.path_mm:.0f} mm, min clearance {result.min_clearance_mm:.0f} mm, "
-            f"contacts {result.contacts}, side switches {result.side_switches}",
+            f"path {result.path_mm:.0f} mm, min gap {result.min_gap_mm:.0f} mm "
+            f"(centres {result.min_center_mm:.0f}), contacts {result.contacts}, "
+            f"crashes {result.crashes}, side switches {result.side_switches}",
             fontsize=9,
         )
         ax.legend(loc="best", fontsize=7)

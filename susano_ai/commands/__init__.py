@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any
 
@@ -54,3 +55,14 @@ def subparser(sub: Any, name: str, help_text: str, description: str) -> argparse
     )
     add_config_args(parser)
     return parser
+
+
+# Set by ./dev for the commands it runs: hints then name the command as the user typed it.
+DEV_ENV = "SUSANO_AI_DEV"
+
+
+def invocation(command: str) -> str:
+    """How the user runs ``command``: ``./dev run COMMAND`` under the dev script (which sets
+    ``SUSANO_AI_DEV``), else ``susano-ai COMMAND``."""
+    prefix = os.environ.get(DEV_ENV)
+    return f"{prefix} {command}" if prefix else f"susano-ai {command}"

@@ -26,6 +26,13 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "tick": ("susano_ai.bench.tick", "the whole tick, inputs to radio frames"),
     "sim": ("susano_ai.bench.sim", "embedded simulator real-time factor with 11 + 11 robots"),
     "soak": ("susano_ai.bench.soak", "simulator + daemon for a long run: memory, ticks, losses"),
+    "match": ("susano_ai.bench.match", "whole simulated matches in stepped time: score, fouls"),
+    "latency": (
+        "susano_ai.bench.latency",
+        "the daemon with loopback vision and an emulated XBee: vision-to-radio latency, lateness",
+    ),
+    "replay": ("susano_ai.bench.replay", "replay speed: ticks per second, times real time"),
+    "all": ("susano_ai.bench.all", "every benchmark and the machine's description, one JSON file"),
 }
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from collections.abc import Iterable
@@ -18,16 +19,25 @@ from ..recording.records import proto_to_tick
 from ..tick.record import TOPIC_TICK, TickRecord
 from . import subparser
 
+# The label replay gives its output recordings (``susano-ai/run`` metadata).
+REPLAY_LABEL = "replay"
+
 DESCRIPTION = """\
 Read a recording (a finished file through its index, or a torn one -- the daemon was killed --
-up to its last complete chunk) and write three PNGs to --out (default: next to the recording):
+up to its last complete chunk) and write PNGs to --out (default: next to the recording):
 
-  STEM-field.png     the field (project frame, own goal left), each own robot's trace coloured
-                     by its tracked speed (m/s), opponents in grey, the ball in orange, the
-                     temporal target positions (TTPs, x) and the targets (stars)
+  STEM-field.png     the field (project frame, own goal left), zoomed to where the robots
+                     moved (--field: the whole field): each own robot's trace coloured by its
+                     tracked speed (m/s) with its id at the trace's start, a dotted line from
+                     the robot to each target it was given (stars), the temporal target
+                     positions (TTPs, x); opponents yellow with their traces; at each own
+                     robot's closest approach to an opponent, that opponent's R_CR (solid) and
+                     E_CR (dashed) circles; the penalty areas' virtual obstacles the planner
+                     went round, with theirs; the ball's trace in orange and kicks (triangles)
   STEM-speed.png     per own robot over time (s): the commanded ramped speed SP(k), the cap in
                      force SP_max, the rule cap and the tracked speed (m/s)
-  STEM-lateness.png  tick lateness (us): histogram with p50 / p99 / max, and over time
+  STEM-lateness.png  tick lateness (us): histogram with p50 / p99 / max, and over time; not
+                     for a replay's output (its lateness is the recording's or none at all)
 
 Exit status: 0 written, 1 the recording has no ticks, 2 the file cannot be read.
 """
@@ -42,6 +52,9 @@ def register(sub: Any) -> None:
         "--out", type=Path, default=None, metavar="DIR", help="where the PNGs go (default: beside)"
     )
     parser.add_argument("--dpi", type=int, default=110, help="resolution of the PNGs (110)")
+    parser.add_argument(
+        "--field", action="store_true", help="show the whole field instead of zooming in"
+    )
     parser.set_defaults(func=run)
 
 
@@ -61,6 +74,18 @@ class DecisionSeries:
     cap_rule: list[float] = field(default_factory=list)
     ttp: list[tuple[float, float]] = field(default_factory=list)
     targets: list[tuple[float, float]] = field(default_factory=list)
+    # where the robot was when each target was set (the start of its line to the target)
+    target_from: list[tuple[float, float]] = field(default_factory=list)
+    blockers: set[int] = field(default_factory=set)  # virtual obstacle ids that blocked it
+
+
+@dataclass
+class Approach:
+    """An own robot's closest approach to an opponent: distance (mm), both positions."""
+
+    dist: float
+    robot: tuple[float, float]
+    opponent: tuple[float, float]
 
 
 @dataclass
@@ -75,11 +100,18 @@ class PlotData:
     decisions: dict[int, DecisionSeries] = field(default_factory=dict)
     lateness_us: list[float] = field(default_factory=list)
     lateness_t: list[float] = field(default_factory=list)
+    closest: dict[int, Approach] = field(default_factory=dict)
+    kicks: list[tuple[float, float, str]] = field(default_factory=list)  # x, y, kick or chip
+    r_cr: float = 250.0  # the planner's radii (mm), from the recording's config
+    e_cr: float = 300.0
+    virtual_inset: float = 100.0
+    offline: bool = False  # written by replay: no lateness figure
 
 
 def collect(ticks: Iterable[TickRecord]) -> PlotData:
     data = PlotData()
     t0: int | None = None
+    kicking: set[int] = set()  # robots asking for a kick last tick (one marker per kick)
     for rec in ticks:
         if t0 is None:
             t0 = rec.t_ns
@@ -90,6 +122,8 @@ def collect(ticks: Iterable[TickRecord]) -> PlotData:
         world = rec.world
         if world is not None:
             data.geometry = world.field
+            _approaches(data, world.own, world.opponents)
+            _kicks(data, rec, kicking)
             for group, robots in ((data.own, world.own), (data.opponents, world.opponents)):
                 for r in robots:
                     s = group.setdefault(r.id, RobotSeries())
@@ -104,6 +138,8 @@ def collect(ticks: Iterable[TickRecord]) -> PlotData:
                 data.ball.speed.append(math.hypot(world.ball.vx, world.ball.vy))
         for d in rec.decisions:
             ds = data.decisions.setdefault(d.robot_id, DecisionSeries())
+            if d.blocker_id < -1:
+                ds.blockers.add(d.blocker_id)
             ds.t.append(t)
             ds.speed.append(d.speed)
             ds.sp_max.append(d.sp_max)
@@ -117,11 +153,46 @@ def collect(ticks: Iterable[TickRecord]) -> PlotData:
                 and (not ds.targets or ds.targets[-1] != target)
             ):
                 ds.targets.append(target)
+                me = world.own_robot(d.robot_id) if world is not None else None
+                ds.target_from.append((me.x, me.y) if me is not None else target)
     return data
 
 
-def plot_field(data: PlotData, title: str, path: Path, dpi: int) -> None:
-    from matplotlib.collections import LineCollection
+def _approaches(data: PlotData, own: Iterable[Any], opponents: Iterable[Any]) -> None:
+    opps = [(o.x, o.y) for o in opponents if math.isfinite(o.x) and math.isfinite(o.y)]
+    for r in own:
+        for ox, oy in opps:
+            gap = math.hypot(ox - r.x, oy - r.y)
+            best = data.closest.get(r.id)
+            if best is None or gap < best.dist:
+                data.closest[r.id] = Approach(gap, (r.x, r.y), (ox, oy))
+
+
+def _kicks(data: PlotData, rec: TickRecord, kicking: set[int]) -> None:
+    """A marker where an own robot first asks for a kick or a chip (the game layer's intents,
+    in recordings that have them)."""
+    assert rec.world is not None
+    now: set[int] = set()
+    for intent in getattr(rec, "intents", ()):
+        if intent.kick > 0 or intent.chip > 0:
+            now.add(intent.robot_id)
+            me = rec.world.own_robot(intent.robot_id)
+            if intent.robot_id not in kicking and me is not None:
+                data.kicks.append((me.x, me.y, "kick" if intent.kick > 0 else "chip"))
+    kicking.clear()
+    kicking.update(now)
+
+
+ZOOM_MARGIN_MM = 700.0  # around what moved, when zoomed in
+OPPONENT_COLOR = "#fdd835"  # yellow, as in Foxglove and the simulator
+
+
+def plot_field(data: PlotData, title: str, path: Path, dpi: int, whole: bool = False) -> None:
+    field_figure(data, title, whole=whole).savefig(path, dpi=dpi)
+
+
+def field_figure(data: PlotData, title: str, *, whole: bool = False) -> Any:
+    """The field figure (a matplotlib ``Figure``): see DESCRIPTION for what it shows."""
     from matplotlib.figure import Figure
 
     from ..plotting import PITCH_STYLE, draw_field
@@ -130,10 +201,35 @@ def plot_field(data: PlotData, title: str, path: Path, dpi: int) -> None:
     ax = fig.add_subplot()
     if data.geometry is not None:
         draw_field(ax, data.geometry, PITCH_STYLE)
-        outer = data.geometry.outer_area()
-        ax.set_xlim(outer.x_min, outer.x_max)
-        ax.set_ylim(outer.y_min, outer.y_max)
         ax.set_aspect("equal")
+    mappable = _own_traces(ax, data)
+    for s in data.opponents.values():
+        ax.plot(s.x, s.y, color=OPPONENT_COLOR, linewidth=0.8, alpha=0.6, zorder=2)
+        ax.plot(s.x[-1], s.y[-1], "o", color=OPPONENT_COLOR, markersize=9, zorder=5)
+    _clearances(ax, data)
+    if data.ball.x:
+        ax.plot(data.ball.x, data.ball.y, color="#ff9800", linewidth=0.8, zorder=2, label="ball")
+        ax.plot(data.ball.x[-1], data.ball.y[-1], "o", color="#ff6d00", markersize=5, zorder=6)
+    for k, (x, y, kind) in enumerate(data.kicks):
+        marker = "^" if kind == "kick" else "v"
+        ax.plot(x, y, marker, color="#ff3d00", markersize=8, markeredgecolor="white", zorder=8,
+                label="kick / chip" if k == 0 else None)  # fmt: skip
+    _targets(ax, data)
+    if mappable is not None:
+        fig.colorbar(mappable, ax=ax, shrink=0.7, label="own robot tracked speed (m/s)")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=8)
+    _limits(ax, data, whole)
+    ax.set_xlabel("x (mm, own goal at negative x)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def _own_traces(ax: Any, data: PlotData) -> Any:
+    from matplotlib.collections import LineCollection
+
     vmax = max((max(s.speed) for s in data.own.values() if s.speed), default=1.0)
     vmax = max(vmax, 0.1) if math.isfinite(vmax) else 3.0
     mappable = None
@@ -148,36 +244,103 @@ def plot_field(data: PlotData, title: str, path: Path, dpi: int) -> None:
             mappable = lc
         ax.plot(s.x[0], s.y[0], "o", color="white", markersize=5, zorder=4)
         ax.plot(s.x[-1], s.y[-1], "o", color="#1565c0", markersize=9, zorder=5)
-        ax.annotate(str(rid), (s.x[-1], s.y[-1]), color="white", fontsize=7, ha="center",
-                    va="center", zorder=6)  # fmt: skip
-    for s in data.opponents.values():
-        ax.plot(s.x, s.y, color="#bdbdbd", linewidth=0.8, alpha=0.7, zorder=2)
-        ax.plot(s.x[-1], s.y[-1], "o", color="#fdd835", markersize=9, zorder=5)
-    if data.ball.x:
-        ax.plot(data.ball.x, data.ball.y, color="#ff9800", linewidth=0.8, zorder=2)
-        ax.plot(data.ball.x[-1], data.ball.y[-1], "o", color="#ff6d00", markersize=5, zorder=6)
+        # the id where the trace starts, above everything, so traces can be told apart
+        ax.annotate(str(rid), (s.x[0], s.y[0]), xytext=(-8, 8), textcoords="offset points",
+                    color="white", fontsize=9, fontweight="bold", ha="center", va="center",
+                    zorder=10, gid=f"id-{rid}",
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "#1565c0", "ec": "none"})  # fmt: skip
+    return mappable
+
+
+def _targets(ax: Any, data: PlotData) -> None:
     first = True
-    for ds in data.decisions.values():
+    for rid, ds in sorted(data.decisions.items()):
         if ds.ttp:
             step = max(1, len(ds.ttp) // 200)
             tx, ty = zip(*ds.ttp[::step], strict=True)
             ax.plot(tx, ty, "x", color="#00e676", markersize=4, zorder=4,
                     label="TTP" if first else None)  # fmt: skip
+        for (fx, fy), (gx, gy) in zip(ds.target_from, ds.targets, strict=True):
+            ax.plot([fx, gx], [fy, gy], ":", color="#e040fb", linewidth=1.0, zorder=3,
+                    gid=f"to-target-{rid}")  # fmt: skip
         if ds.targets:
-            gx, gy = zip(*ds.targets, strict=True)
-            ax.plot(gx, gy, "*", color="#e040fb", markersize=13, markeredgecolor="white",
+            sx, sy = zip(*ds.targets, strict=True)
+            ax.plot(sx, sy, "*", color="#e040fb", markersize=13, markeredgecolor="white",
                     markeredgewidth=0.6, zorder=7,
                     label="target" if first else None)  # fmt: skip
         first = first and not (ds.ttp or ds.targets)
-    if mappable is not None:
-        fig.colorbar(mappable, ax=ax, shrink=0.7, label="own robot tracked speed (m/s)")
-    if any(ds.ttp or ds.targets for ds in data.decisions.values()):
-        ax.legend(loc="upper right", fontsize=8)
-    ax.set_xlabel("x (mm, own goal at negative x)")
-    ax.set_ylabel("y (mm)")
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+
+
+def _clearances(ax: Any, data: PlotData) -> None:
+    """R_CR / E_CR circles at each own robot's closest approach to an opponent, and round the
+    virtual obstacles of the penalty areas that blocked a robot."""
+    from ..plotting import draw_clearance
+
+    first = True
+    for rid, a in sorted(data.closest.items()):
+        draw_clearance(ax, *a.opponent, data.r_cr, data.e_cr, color="#f9a825",
+                       label="R_CR / E_CR at closest approach" if first else None)  # fmt: skip
+        ax.plot([a.robot[0], a.opponent[0]], [a.robot[1], a.opponent[1]], "-", color="#f9a825",
+                linewidth=0.8, zorder=4, gid=f"closest-{rid}")  # fmt: skip
+        first = False
+    blocked = set().union(*(ds.blockers for ds in data.decisions.values()))
+    first = True
+    for x, y in virtual_obstacles_of(data, blocked):
+        draw_clearance(ax, x, y, data.r_cr, data.e_cr, body_radius=30.0, color="#26c6da",
+                       label="virtual obstacle" if first else None)  # fmt: skip
+        first = False
+
+
+def virtual_obstacles_of(data: PlotData, ids: set[int]) -> list[tuple[float, float]]:
+    """The positions (mm) of the penalty areas' virtual obstacles with the given ids (the
+    planner's +P / -P, docs/planner.md: ``planner.virtual_obstacle_inset`` inside each area's
+    front corners; -2/-3 own area, -4/-5 the opponent's)."""
+    f = data.geometry
+    if f is None or not ids:
+        return []
+    front = f.length / 2.0 - f.penalty_depth + data.virtual_inset
+    side = f.penalty_width / 2.0 - data.virtual_inset
+    where = {-2: (-front, side), -3: (-front, -side), -4: (front, side), -5: (front, -side)}
+    return [where[i] for i in sorted(ids) if i in where]
+
+
+def _limits(ax: Any, data: PlotData, whole: bool) -> None:
+    """Zoom to what the own robots did (traces, targets, the circles drawn), or the whole
+    field; never beyond the field's outer edge."""
+    f = data.geometry
+    outer = f.outer_area() if f is not None else None
+    xs: list[float] = []
+    ys: list[float] = []
+    for s in data.own.values():
+        xs += s.x
+        ys += s.y
+    for ds in data.decisions.values():
+        xs += [p[0] for p in ds.targets]
+        ys += [p[1] for p in ds.targets]
+    reach = data.e_cr
+    for a in data.closest.values():
+        xs += [a.opponent[0] - reach, a.opponent[0] + reach]
+        ys += [a.opponent[1] - reach, a.opponent[1] + reach]
+    blocked = set().union(*(ds.blockers for ds in data.decisions.values()))
+    for x, y in virtual_obstacles_of(data, blocked):
+        xs += [x - reach, x + reach]
+        ys += [y - reach, y + reach]
+    pts = [(x, y) for x, y in zip(xs, ys, strict=True) if math.isfinite(x) and math.isfinite(y)]
+    if outer is not None and (whole or not pts):
+        ax.set_xlim(outer.x_min, outer.x_max)
+        ax.set_ylim(outer.y_min, outer.y_max)
+        return
+    if not pts:
+        return
+    x0 = min(p[0] for p in pts) - ZOOM_MARGIN_MM
+    x1 = max(p[0] for p in pts) + ZOOM_MARGIN_MM
+    y0 = min(p[1] for p in pts) - ZOOM_MARGIN_MM
+    y1 = max(p[1] for p in pts) + ZOOM_MARGIN_MM
+    if outer is not None:
+        x0, x1 = max(x0, outer.x_min), min(x1, outer.x_max)
+        y0, y1 = max(y0, outer.y_min), min(y1, outer.y_max)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
 
 
 def plot_speed(data: PlotData, title: str, path: Path, dpi: int) -> None:
@@ -277,13 +440,34 @@ def run(args: argparse.Namespace) -> int:
         return 2
     stem = path.stem
     title = path.name + ("" if rep.complete else " (unfinished)")
-    written = []
-    for suffix, fn in (("field", plot_field), ("speed", plot_speed), ("lateness", plot_lateness)):
-        target = out / f"{stem}-{suffix}.png"
-        fn(data, title, target, args.dpi)
-        written.append(target)
-    late = lateness_summary(data.lateness_us)
-    print(f"lateness p50 {late['p50']:.0f} us, p99 {late['p99']:.0f} us, max {late['max']:.0f} us")
+    _from_metadata(data, rep.metadata)
+    written = [out / f"{stem}-field.png", out / f"{stem}-speed.png"]
+    plot_field(data, title, written[0], args.dpi, whole=args.field)
+    plot_speed(data, title, written[1], args.dpi)
+    if data.offline:
+        print("no lateness figure: an offline replay's ticks ran on the recording's clock")
+    else:
+        written.append(out / f"{stem}-lateness.png")
+        plot_lateness(data, title, written[2], args.dpi)
+        late = lateness_summary(data.lateness_us)
+        print(
+            f"lateness p50 {late['p50']:.0f} us, p99 {late['p99']:.0f} us, max {late['max']:.0f} us"
+        )
     for target in written:
         print(f"wrote {target}")
     return 0
+
+
+def _from_metadata(data: PlotData, metadata: Any) -> None:
+    """The planner's radii from the stored config; a replay's output is offline."""
+    meta = metadata if isinstance(metadata, dict) else {}
+    run = meta.get("susano-ai/run", {})
+    data.offline = data.offline or run.get("label") == REPLAY_LABEL
+    try:
+        planner = json.loads(meta.get("susano-ai/config", {}).get("json", "{}")).get("planner", {})
+    except ValueError:
+        return
+    if isinstance(planner, dict):
+        data.r_cr = float(planner.get("r_cr", data.r_cr))
+        data.e_cr = float(planner.get("e_cr", data.e_cr))
+        data.virtual_inset = float(planner.get("virtual_obstacle_inset", data.virtual_inset))

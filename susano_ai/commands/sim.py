@@ -11,14 +11,16 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import json
 import math
+import os
 import signal
 import sys
 from pathlib import Path
 from typing import Any, TextIO
 
 from ..config import Config, ConfigError, with_overrides
-from ..logs import configure_logging
+from ..logs import configure_logging, use_colour
 from ..recording.reader import iter_ticks
 from ..report import summarize
 from ..scenario import Scenario, find_scenario
@@ -26,7 +28,8 @@ from ..service.app import serve
 from ..service.daemon import Daemon
 from ..service.preflight import check_interfaces
 from ..tick.record import TickRecord
-from . import config_from_args, subparser
+from . import config_from_args, invocation, subparser
+from .inspect import top_speed
 
 DEFAULT_SCENARIO = "sim-default"
 
@@ -57,9 +60,11 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--until-reached",
         action="store_true",
-        help="stop once every scenario robot has settled on its target (or at --duration)",
+        help="stop once every scenario robot has settled on its target (or at --duration); "
+        "exit 1 when one did not get there",
     )
     p.add_argument("--truth", type=Path, help="the simulator's ground truth (JSON lines) here")
+    _add_match_args(p)
     p.set_defaults(func=_sim)
 
 
@@ -67,6 +72,7 @@ def _sim(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         print("susano-ai sim: --duration must be a positive number of seconds", file=sys.stderr)
         return 2
+    _match_overrides(args)
     cfg = config_from_args(args, default_profiles=("sim",))
     try:
         scenario = find_scenario(args.scenario)
@@ -105,7 +111,8 @@ async def _main(args: argparse.Namespace, cfg: Config, scenario: Scenario) -> in
     try:
         port = await _wait_for_port(child)
         print(f"simulator: XBee on {port}, scenario {scenario.name}", file=out, flush=True)
-        progress = Progress(scenario, out, until_reached=args.until_reached)
+        kind = MatchProgress if args.match else Progress
+        progress = kind(scenario, out, until_reached=args.until_reached)
         where: list[str] = []
 
         def started(daemon: Daemon, path: str) -> None:
@@ -131,7 +138,10 @@ async def _main(args: argparse.Namespace, cfg: Config, scenario: Scenario) -> in
     finally:
         await _stop_simulator(child)
     if where and where[0].endswith(".mcap"):
-        _print_summary(Path(where[0]), scenario, out)
+        reached = _print_summary(Path(where[0]), scenario, out)
+        if args.until_reached and not reached and code == 0:
+            print("susano-ai sim: not every robot reached its target", file=sys.stderr)
+            return 1
     return code
 
 
@@ -139,15 +149,42 @@ async def _start_simulator(
     args: argparse.Namespace, scenario: Scenario
 ) -> asyncio.subprocess.Process:
     cmd = [sys.executable, "-m", "susano_ai", "simulator", "--scenario", scenario.source]
+    if args.match:  # the default 6 + 6 robots, a game controller and the baseline opponent
+        cmd = [*cmd[:-2], "--referee", "--opponent", "baseline"]
     for path in args.config:
         cmd += ["--config", path]
     for item in args.overrides:
         cmd += ["--set", item]
     if args.truth is not None:
         cmd += ["--truth", str(args.truth)]
+    # Its own process group: Ctrl-C in the terminal reaches only this process, which stops the
+    # simulator itself (after the daemon's stop frames); and it dies with this process.
     return await asyncio.create_subprocess_exec(
-        *cmd, stdout=asyncio.subprocess.PIPE, stdin=asyncio.subprocess.DEVNULL
+        *cmd,
+        stdout=asyncio.subprocess.PIPE,
+        stdin=asyncio.subprocess.DEVNULL,
+        process_group=0,
+        preexec_fn=_die_with_parent(os.getpid()),
     )
+
+
+def _die_with_parent(parent: int) -> Any:
+    """A child's pre-exec hook: on Linux, SIGTERM to the child when this process dies (even by
+    SIGKILL), through ``prctl(PR_SET_PDEATHSIG)``; elsewhere nothing (the simulator then ends
+    when it next writes to the closed pipe of its output)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes  # only here: the hook runs in the child between fork and exec
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    pr_set_pdeathsig = 1
+
+    def hook() -> None:
+        libc.prctl(pr_set_pdeathsig, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() != parent:  # the parent died before the prctl
+            os._exit(1)
+
+    return hook
 
 
 async def _wait_for_port(child: asyncio.subprocess.Process) -> str:
@@ -193,12 +230,15 @@ class Progress:
         self._reached: set[int] = set()
         self._out = out
         self._tty = out.isatty()
+        self._clear = "\x1b[K" if use_colour(out) else ""  # no escape codes with NO_COLOR
         self._until = until_reached
         self._last_ns = 0
 
     def note(self, line: str) -> None:
         if line:
-            self._out.write(("\r\x1b[K" if self._tty else "") + f"simulator: {line}\n")
+            if not line.startswith("simulator:"):  # its summary names itself already
+                line = f"simulator: {line}"
+            self._out.write(("\r" + self._clear if self._tty else "") + self._pad(line) + "\n")
             self._out.flush()
 
     def on_tick(self, rec: TickRecord) -> None:
@@ -224,10 +264,14 @@ class Progress:
             f"lateness p99 {p99:6.0f} us  radio {rec.link.state}"
         )
         if self._tty:
-            self._out.write("\r" + line + "\x1b[K")
+            self._out.write("\r" + self._pad(line) + self._clear)
         else:
             self._out.write(line + "\n")
         self._out.flush()
+
+    def _pad(self, line: str) -> str:
+        """Without the clear-to-end-of-line code, spaces cover what an earlier line left."""
+        return line if self._clear or not self._tty else line.ljust(100)
 
     def finish(self) -> None:
         if self._tty:
@@ -235,9 +279,99 @@ class Progress:
             self._out.flush()
 
 
-def _print_summary(path: Path, scenario: Scenario, out: TextIO) -> None:
-    runs = summarize(iter_ticks(path), {r.id: r.target for r in scenario.robots})
+def _print_summary(path: Path, scenario: Scenario, out: TextIO) -> bool:
+    """Per robot, what it did; then how to look further. True when every robot got there."""
+    ticks = list(iter_ticks(path))
+    runs = summarize(ticks, {r.id: r.target for r in scenario.robots})
+    speeds: dict[int, list[float]] = {}
+    for rec in ticks:
+        for r in rec.world.own if rec.world is not None else ():
+            speeds.setdefault(r.id, []).append(math.hypot(r.vx, r.vy))
     for run in runs:
+        # the speed held for a few ticks, as `inspect` shows it: not a one-frame tracking spike
+        run.max_speed = top_speed(speeds.get(run.id, []))
         out.write(run.line() + "\n")
-    out.write(f"replay it: susano-ai replay {path}\nplot it:   susano-ai plot {path}\n")
+    out.write(
+        f"recording: {path}\n"
+        f"inspect it: {invocation('inspect')} {path}\n"
+        f"replay it:  {invocation('replay')} {path}\n"
+        f"plot it:    {invocation('plot')} {path}\n"
+    )
     out.flush()
+    return all(run.reached for run in runs)
+
+
+# -- sim --match ------------------------------------------------------------------------------
+
+
+def _add_match_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--match",
+        action="store_true",
+        help="play a match: the simulator's game controller ([match] settings) and the built-in "
+        "baseline opponent; a live score line, and the score and fouls at the end",
+    )
+    p.add_argument(
+        "--minutes", type=float, default=2.0, help="--match: playing time of the match (2)"
+    )
+
+
+def _match_overrides(args: argparse.Namespace) -> None:
+    """For --match: the referee on in the daemon and the match's length (no half-time break),
+    for both processes."""
+    if not args.match:
+        return
+    half = max(1.0, args.minutes * 60.0 / 2.0)
+    args.overrides = [
+        "referee.enabled=true",
+        f"match.half_s={half}",
+        "match.half_time_s=0",
+        *args.overrides,
+    ]
+
+
+class MatchProgress(Progress):
+    """The live score line; the match summary when the simulator's game controller ends it."""
+
+    summary: dict[str, Any] | None = None
+
+    def note(self, line: str) -> None:
+        if not line.startswith("match: "):
+            super().note(line)
+            return
+        self.summary = json.loads(line[len("match: ") :])
+        self.finish()
+        for text in match_summary_lines(self.summary):
+            self._out.write(text + "\n")
+        self._out.flush()
+        if self.daemon is not None:
+            self.daemon.request_stop()
+
+    def on_tick(self, rec: TickRecord) -> None:
+        if rec.t_ns - self._last_ns < 500_000_000 or self.daemon is None:
+            return
+        self._last_ns = rec.t_ns
+        ref = self.daemon.core.referee
+        if ref is None:
+            line = "waiting for the game controller"
+        else:
+            left = (ref.stage_time_left_us or 0) / 1e6
+            line = (
+                f"{ref.stage:22s} {ref.command:22s} blue {ref.blue_score} : "
+                f"{ref.yellow_score} yellow   {left:5.0f} s left   safety {rec.safety}"
+            )
+        self._out.write(("\r" + line + self._clear) if self._tty else line + "\n")
+        self._out.flush()
+
+
+def match_summary_lines(summary: dict[str, Any]) -> list[str]:
+    """The end of a match, readable: score, fouls by type and team, cards, placements."""
+    blue, yellow = summary.get("blue", {}), summary.get("yellow", {})
+    lines = [f"match over: blue {blue.get('score', 0)} : {yellow.get('score', 0)} yellow"]
+    for name, team in (("blue", blue), ("yellow", yellow)):
+        fouls = ", ".join(f"{k} {v}" for k, v in team.get("fouls", {}).items()) or "none"
+        lines.append(
+            f"  {name:6s} fouls: {fouls}; yellow cards {team.get('yellow_cards', 0)}, "
+            f"placements {team.get('placements_ok', 0)}/{team.get('placements', 0)}"
+        )
+    return lines

@@ -30,6 +30,7 @@ BALL_COLOR = (1.0, 0.45, 0.0, 1.0)
 LINE_COLOR = (1.0, 1.0, 1.0, 0.9)
 PATH_COLOR = (0.1, 0.9, 0.3, 1.0)
 TARGET_COLOR = (0.9, 0.1, 0.9, 0.8)
+INTENT_COLOR = (0.9, 0.3, 0.9, 0.8)  # the game layer's line to a skill's target
 
 
 def _set_color(out: Color, rgba: tuple[float, ...]) -> None:
@@ -129,11 +130,32 @@ def field_entity(f: FieldGeometry, stamp_ns: int, out: SceneEntity | None = None
     return ent
 
 
-def build_scene(rec: TickRecord, include_field: bool = True) -> SceneUpdate:
-    """The scene of one tick: robots, ball, field lines, and each decision's TTP/DPL path."""
+# How long an entity stays unless a newer message replaces it (Foxglove's ``lifetime``).
+DEFAULT_LIFETIME_NS = 500_000_000
+
+
+def build_scene(
+    rec: TickRecord,
+    include_field: bool = True,
+    *,
+    stamp_offset_ns: int = 0,
+    lifetime_ns: int = DEFAULT_LIFETIME_NS,
+) -> SceneUpdate:
+    """The scene of one tick: robots, ball, field lines, and each decision's TTP/DPL path.
+
+    Entity timestamps are the tick's time plus ``stamp_offset_ns`` (the recording's offset to
+    Unix time, so they match the messages' ``log_time``); every entity but the field carries
+    ``lifetime_ns``, so a robot no longer seen disappears instead of lingering."""
+    update = _build_scene(rec, include_field, rec.t_ns + stamp_offset_ns)
+    for ent in update.entities:
+        if ent.id != "field" and lifetime_ns > 0:
+            ent.lifetime.FromNanoseconds(lifetime_ns)
+    return update
+
+
+def _build_scene(rec: TickRecord, include_field: bool, stamp: int) -> SceneUpdate:
     update = SceneUpdate()
     world = rec.world
-    stamp = rec.t_ns
     if world is None:
         return update
     radius = world.field.robot_radius
@@ -178,6 +200,19 @@ def build_scene(rec: TickRecord, include_field: bool = True) -> SceneUpdate:
         tgt.size.z = 0.004
         tgt.bottom_scale = tgt.top_scale = 1.0
         _set_color(tgt.color, TARGET_COLOR)
+    for i in rec.intents:  # the game layer: role/skill/phase and a line to the skill's target
+        robot = world.own_robot(i.robot_id)
+        if robot is None or not _finite(robot.x, robot.y, i.target_x, i.target_y):
+            continue
+        tag = paths.texts.add()
+        _set_pose(tag.pose, robot.x, robot.y - 2.0 * radius, ROBOT_HEIGHT_M)
+        tag.billboard = True
+        tag.font_size = 12.0
+        tag.scale_invariant = True
+        tag.text = f"{i.role} {i.skill}:{i.phase}"
+        _set_color(tag.color, LINE_COLOR)
+        pts = [(robot.x, robot.y), (i.target_x, i.target_y)]
+        _line(paths.lines.add(), pts, LinePrimitive.Type.LINE_LIST, INTENT_COLOR)
     status = update.entities.add()
     status.frame_id = FRAME_ID
     status.id = "status"

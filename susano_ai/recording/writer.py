@@ -16,7 +16,9 @@ Channels (docs/recording.md): ``/tick`` (susano_ai.record.TickRecord, one per ti
 ``/vision/raw``, ``/referee/raw`` and ``/control/raw`` (susano_ai.record.Datagram, as received),
 ``/scene`` (foxglove.SceneUpdate at ``recording.scene_hz``), ``/recording/gap``
 (susano_ai.record.Gap, one per gap). Every message's ``log_time`` and ``publish_time`` are set
-explicitly to the record's own time on the injected clock.
+explicitly to the record's own time, moved to Unix time (``log_time_offset_ns`` of the run
+metadata: the Unix time minus the injected clock's, read together at start), so Foxglove shows
+the real date; the injected clock's own times stay in the records (``t_ns``, ``t_recv_ns``).
 """
 
 from __future__ import annotations
@@ -414,8 +416,9 @@ FileOpener = Callable[[Path], IO[bytes]]
 class _Channels:
     """The MCAP writer with its channels registered (writer thread only, after start)."""
 
-    def __init__(self, writer: McapWriter) -> None:
+    def __init__(self, writer: McapWriter, offset_ns: int = 0) -> None:
         self.writer = writer
+        self.offset_ns = offset_ns  # added to every time: the injected clock -> Unix time
         tick_schema = register_schema(writer, pb.TickRecord)
         dgram_schema = register_schema(writer, pb.Datagram)
         scene_schema = register_schema(writer, SceneUpdate)
@@ -436,9 +439,9 @@ class _Channels:
         self.sequence[topic] = seq + 1
         self.writer.add_message(
             channel_id=self.ids[topic],
-            log_time=t_ns,
+            log_time=t_ns + self.offset_ns,
             data=data,
-            publish_time=t_ns,
+            publish_time=t_ns + self.offset_ns,
             sequence=seq & 0xFFFFFFFF,
         )
 
@@ -454,6 +457,9 @@ class Recorder:
     ``susano-ai/config`` and as the attachment ``config.json``; ``susano-ai/run`` holds the version,
     start times and host name. ``clock`` (the service's injected clock) dates the attachment and
     is written as ``start_clock_ns`` so clock times can be related to wall time.
+    ``log_time_offset_ns`` turns the records' times into the messages' Unix ``log_time``: by
+    default, the Unix time minus ``clock``'s, read together at start (0 without a clock: the
+    times are Unix already, or unknown); replay passes the offset of the recording it replays.
     ``block=True`` is for offline writers (replay): a full queue makes them wait for the writer
     thread instead of dropping; the live daemon never blocks. ``open_file`` creates the file
     (default: ``open(path, "xb", buffering=0)``); a test may hand in a file that fails.
@@ -473,8 +479,10 @@ class Recorder:
         label: str = "",
         block: bool = False,
         open_file: FileOpener = _open_exclusive,
+        log_time_offset_ns: int | None = None,
     ) -> None:
         self.path = Path(path)
+        self._offset_ns = log_time_offset_ns
         self._block = block
         self._put_timeout = 10.0 if block else None  # a dead writer thread must not hang us
         self._settings = settings
@@ -493,7 +501,7 @@ class Recorder:
         self._channels: _Channels | None = None
         self._closed = False
         self._scene_period_ns = int(1e9 / settings.scene_hz) if settings.scene_hz > 0 else 0
-        self._last_scene_ns: int | None = None
+        self._next_scene_ns: int | None = None  # when the next picture is due
         # The loop's side: queue losses since the last queued tick (only the producer touches
         # it, under the lock so that a tick takes it atomically).
         self._queue_losses = _Losses()
@@ -543,8 +551,8 @@ class Recorder:
                 compression=_COMPRESSION[self._settings.compression],
             )
             writer.start(profile=PROFILE, library=f"susano-ai/{__version__}")
-            self._write_header_records(writer)
-            self._channels = _Channels(writer)
+            offset = self._write_header_records(writer)
+            self._channels = _Channels(writer, offset)
             writer.flush()  # type: ignore[no-untyped-call]
             sink.commit(sync=True)
             self._bytes = sink.committed
@@ -709,9 +717,13 @@ class Recorder:
 
     # -- the writer thread -------------------------------------------------------------------
 
-    def _write_header_records(self, writer: McapWriter) -> None:
+    def _write_header_records(self, writer: McapWriter) -> int:
+        """Metadata and attachment; returns the offset from record times to Unix time."""
         now_unix = time.time_ns()
         clock_ns = self._clock.now_ns() if self._clock is not None else 0
+        offset = self._offset_ns
+        if offset is None:
+            offset = now_unix - clock_ns if self._clock is not None else 0
         config_json = json.dumps(self._config, sort_keys=True, separators=(",", ":"), default=str)
         writer.add_metadata(METADATA_CONFIG, {"json": config_json})
         writer.add_metadata(
@@ -721,6 +733,7 @@ class Recorder:
                 "start_unix_ns": str(now_unix),
                 "start_time": datetime.fromtimestamp(now_unix / 1e9).astimezone().isoformat(),
                 "start_clock_ns": str(clock_ns),
+                "log_time_offset_ns": str(offset),
                 "hostname": socket.gethostname(),
                 "pid": str(os.getpid()),
                 "label": self._label,
@@ -730,11 +743,12 @@ class Recorder:
         )
         writer.add_attachment(
             create_time=now_unix,
-            log_time=clock_ns,
+            log_time=clock_ns + offset,
             name=ATTACHMENT_CONFIG,
             media_type="application/json",
             data=config_json.encode(),
         )
+        return offset
 
     def _run(self) -> None:
         flush_s = self._settings.flush_s
@@ -820,12 +834,22 @@ class Recorder:
     def _maybe_scene(self, channels: _Channels, rec: TickRecord) -> None:
         if self._scene_period_ns <= 0 or rec.world is None:
             return
-        last = self._last_scene_ns
-        if last is not None and rec.t_ns - last < self._scene_period_ns:
+        # Due times on a fixed grid (not "a period after the last picture"): with 16 ms ticks
+        # that waited for 80 ms between pictures, 12.5 Hz instead of 15.
+        due = self._next_scene_ns
+        period = self._scene_period_ns
+        if due is not None and rec.t_ns < due:
             return
-        self._last_scene_ns = rec.t_ns
+        # The first picture, or one after a pause: the grid restarts here.
+        self._next_scene_ns = (
+            rec.t_ns + period if due is None or rec.t_ns - due >= period else due + period
+        )
         try:
-            scene = build_scene(rec).SerializeToString()
+            scene = build_scene(
+                rec,
+                stamp_offset_ns=channels.offset_ns,
+                lifetime_ns=SCENE_LIFETIME_PERIODS * period,
+            ).SerializeToString()
         except Exception as exc:  # a value the scene cannot show: skip this picture
             self._bad_records += 1
             self._last_bad = f"scene: {type(exc).__name__}: {exc}"
@@ -960,6 +984,10 @@ def open_recorder(
         n += 1
     return Recorder(path, settings, config=config, clock=clock, label=label, block=block)
 
+
+# A scene entity lives this many scene periods unless replaced: a robot that leaves the field
+# disappears from Foxglove instead of staying as a ghost.
+SCENE_LIFETIME_PERIODS = 3
 
 WRITER_NICE = 10  # how much lower than the loop's the writer thread runs (Linux thread niceness)
 
