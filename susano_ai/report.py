@@ -5,7 +5,7 @@ closing summary and by the full-stack tests."""
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 
 from .tick.record import TickRecord
@@ -44,8 +44,17 @@ def summarize(
     """Per robot of ``targets``: reached = within ``tolerance_mm`` of its final target and slower
     than ``speed_tol`` at some tick after that target was set (tracked state). The final target
     is the last one the planner worked toward (a scenario script may change it during the run);
-    ``targets`` gives it for a robot that never got a decision."""
-    recs = [rec for rec in ticks if rec.world is not None]
+    ``targets`` gives it for a robot that never got a decision.
+
+    It reads ``ticks`` twice: a one-shot iterator is read into memory first; a re-iterable one
+    (a list, :class:`susano_ai.recording.reader.TickFile` for a long recording) is not."""
+    source: Iterable[TickRecord] = list(ticks) if iter(ticks) is ticks else ticks
+
+    class _WithWorld:
+        def __iter__(self) -> Iterator[TickRecord]:
+            return (rec for rec in source if rec.world is not None)
+
+    recs = _WithWorld()
     final = dict(targets)
     since: dict[int, int] = {}  # index of the tick from which the final target held
     for i, rec in enumerate(recs):
@@ -59,7 +68,7 @@ def summarize(
     runs = {rid: RobotRun(rid, final[rid]) for rid in targets}
     last: dict[int, tuple[float, float]] = {}
     sides: dict[int, set[int]] = {rid: set() for rid in targets}
-    t0 = recs[0].t_ns if recs else 0
+    t0 = next((rec.t_ns for rec in recs), 0)
     for i, rec in enumerate(recs):
         assert rec.world is not None
         for robot in rec.world.own:

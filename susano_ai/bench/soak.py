@@ -266,7 +266,9 @@ def _soak(args: argparse.Namespace, scenario: Path, where: Path) -> dict[str, An
     )
     parts = [w.report(sampler.samples, length) for w in windows(ticks, length)]
     complete = reader.report.complete
-    rss = sampler.samples
+    # the memory while the match ran: after --minutes the daemon stops and `sim` reads the
+    # recording back for its summary, which is not the run's own footprint
+    rss = [x for x in sampler.samples if x[0] <= args.minutes * 60.0] or sampler.samples
     totals: dict[str, int] = {}
     for w in parts:
         for k, v in w["losses"].items():

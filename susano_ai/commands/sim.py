@@ -21,7 +21,7 @@ from typing import Any, TextIO
 
 from ..config import Config, ConfigError, with_overrides
 from ..logs import configure_logging, use_colour
-from ..recording.reader import iter_ticks
+from ..recording.reader import TickFile
 from ..report import summarize
 from ..scenario import Scenario, find_scenario
 from ..service.app import serve
@@ -281,7 +281,7 @@ class Progress:
 
 def _print_summary(path: Path, scenario: Scenario, out: TextIO) -> bool:
     """Per robot, what it did; then how to look further. True when every robot got there."""
-    ticks = list(iter_ticks(path))
+    ticks = TickFile(path)  # read from the file on each pass: an hour does not fit in memory
     runs = summarize(ticks, {r.id: r.target for r in scenario.robots})
     speeds: dict[int, list[float]] = {}
     for rec in ticks:

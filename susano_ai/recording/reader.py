@@ -385,6 +385,17 @@ def iter_messages(
     return RecordingReader(path).messages(topics)
 
 
+class TickFile:
+    """The tick records of a recording, read afresh from the file each time it is iterated (for
+    a long recording, where a list of every record would not fit in memory)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = path
+
+    def __iter__(self) -> Iterator[TickRecord]:
+        return iter_ticks(self.path)
+
+
 def iter_ticks(path: str | Path) -> Iterator[TickRecord]:
     """Every tick record of the recording, as the project's dataclass."""
     for m in RecordingReader(path).messages([TOPIC_TICK]):
