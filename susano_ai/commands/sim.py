@@ -317,13 +317,14 @@ def _add_match_args(p: argparse.ArgumentParser) -> None:
 
 
 def _match_overrides(args: argparse.Namespace) -> None:
-    """For --match: the referee on in the daemon and the match's length (no half-time break),
-    for both processes."""
+    """For --match: the referee on in the daemon, the game layer as its goal source and the
+    match's length (no half-time break), for both processes."""
     if not args.match:
         return
     half = max(1.0, args.minutes * 60.0 / 2.0)
     args.overrides = [
         "referee.enabled=true",
+        'goals.source="play"',  # the game layer plays (a --set goals.source=... still wins)
         f"match.half_s={half}",
         "match.half_time_s=0",
         *args.overrides,
