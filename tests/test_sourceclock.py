@@ -3,7 +3,7 @@ re-synchronisation and the stamps (susano_ai/sourceclock.py)."""
 
 from __future__ import annotations
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from susano_ai.sourceclock import IMPLAUSIBLE, OK, ClockLimits, SourceClock
@@ -81,18 +81,22 @@ def test_a_restarted_clock_is_followed_after_reset_count(
 
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.integers(0, 900 * MS), min_size=1, max_size=100))
+@example([1] * 40)  # the first, least delayed frame leaves the 0.5 s window
 def test_stamps_are_never_later_than_the_receive_time_nor_earlier_than_the_clock(
     extra_delays: list[int],
 ) -> None:
     clock = SourceClock(LIMITS)
-    assert _feed(clock, 0, 5 * MS) == OK  # the least delay: 5 ms
+    assert _feed(clock, 0, 5 * MS) == OK  # the least delay: 5 ms, until it leaves the window
+    seen: list[tuple[int, int]] = [(0, 5 * MS)]  # (sender time, delay)
     for k, d in enumerate(extra_delays, start=1):
         t_src = k * PERIOD
         t_recv = t_src + 5 * MS + d
         assert _feed(clock, t_src, t_recv) == OK
+        seen.append((t_src, t_recv - t_src))
+        least = min(delay for t, delay in seen if t >= t_src - LIMITS.window_ns)
         stamp = clock.stamp(t_src, t_recv, JITTER)
         assert t_src + 5 * MS <= stamp <= t_recv
-        assert stamp == min(t_recv, t_src + 5 * MS + JITTER)
+        assert stamp == min(t_recv, t_src + least + JITTER)
 
 
 @settings(max_examples=100, deadline=None)
