@@ -138,7 +138,8 @@ async def _main(args: argparse.Namespace, cfg: Config, scenario: Scenario) -> in
     finally:
         await _stop_simulator(child)
     if where and where[0].endswith(".mcap"):
-        reached = _print_summary(Path(where[0]), scenario, out)
+        # in a match the scenario's targets mean nothing: only how to look at the recording
+        reached = _print_summary(Path(where[0]), scenario, out, per_robot=not args.match)
         if args.until_reached and not reached and code == 0:
             print("susano-ai sim: not every robot reached its target", file=sys.stderr)
             return 1
@@ -279,12 +280,12 @@ class Progress:
             self._out.flush()
 
 
-def _print_summary(path: Path, scenario: Scenario, out: TextIO) -> bool:
+def _print_summary(path: Path, scenario: Scenario, out: TextIO, *, per_robot: bool = True) -> bool:
     """Per robot, what it did; then how to look further. True when every robot got there."""
     ticks = TickFile(path)  # read from the file on each pass: an hour does not fit in memory
-    runs = summarize(ticks, {r.id: r.target for r in scenario.robots})
+    runs = summarize(ticks, {r.id: r.target for r in scenario.robots}) if per_robot else []
     speeds: dict[int, list[float]] = {}
-    for rec in ticks:
+    for rec in ticks if per_robot else ():
         for r in rec.world.own if rec.world is not None else ():
             speeds.setdefault(r.id, []).append(math.hypot(r.vx, r.vy))
     for run in runs:
