@@ -63,6 +63,7 @@ from .steps import (
     _halt,
     _hold_still,
     _settles,
+    checked_inputs,
     push_target,
 )
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
@@ -110,16 +111,11 @@ def plan_improved(
 ) -> tuple[PlannerState, Decision]:
     """One improved planning step for ``robot`` toward ``goal`` (module docstring)."""
     rx, ry, th = robot.x, robot.y, robot.theta
-    cap_rule = limits.speed_cap
     isfinite = math.isfinite
-    if not (
-        isfinite(rx) and isfinite(ry) and isfinite(th) and isfinite(goal.x) and isfinite(goal.y)
-    ) or not (cap_rule >= 0.0):
+    checked = checked_inputs(robot, goal, limits)
+    if checked is None:
         return _halt(state, robot, goal, "bad input: non-finite robot, goal or speed cap")
-    cap_rule = min(cap_rule, 1e3)
-    measured = math.hypot(robot.vx, robot.vy)
-    if not isfinite(measured):
-        measured = 0.0
+    cap_rule, measured = checked
 
     # 1. obstacles and target
     zones = penalty_zones(field, goal.keeper, limits, settings)

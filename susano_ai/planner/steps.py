@@ -12,7 +12,7 @@ from ..world import RobotState
 from .avoidance import Obstacle
 from .dpl import wrap_angle
 from .speed import approach_cap, eq6_cap
-from .types import BodyVelocity, Decision, Goal, PlannerState
+from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 
 # Offset of own-robot ids among obstacle ids (opponents keep their own ids 0..15).
 OWN_ID_OFFSET = 100
@@ -87,6 +87,23 @@ def _angular(goal: Goal, theta: float, settings: PlannerSettings) -> float:
     w = settings.heading_gain * wrap_angle(goal.theta - theta)
     lim = settings.max_angular
     return max(-lim, min(lim, w))
+
+
+def checked_inputs(robot: RobotState, goal: Goal, limits: Limits) -> tuple[float, float] | None:
+    """The rule cap (at most 1000 m/s) and the measured speed (0 when not finite), or None when
+    the robot's pose, the goal or the cap is not a usable number (the robot is then halted)."""
+    isfinite = math.isfinite
+    cap_rule = limits.speed_cap
+    if not (
+        isfinite(robot.x)
+        and isfinite(robot.y)
+        and isfinite(robot.theta)
+        and isfinite(goal.x)
+        and isfinite(goal.y)
+    ) or not (cap_rule >= 0.0):
+        return None
+    measured = math.hypot(robot.vx, robot.vy)
+    return min(cap_rule, 1e3), measured if isfinite(measured) else 0.0
 
 
 def _halt(
