@@ -49,6 +49,22 @@ SENDER_SIM = "127.0.0.1:10006"
 SENDER_GC = "127.0.0.1:10003"
 
 
+# The per-seed counts that add up over the seeds (and the table's columns after the seed).
+COUNTED = (
+    "goals_for",
+    "goals_against",
+    "at_fault_crashes",
+    "defense_area_fouls",
+    "stop_fouls",
+    "shots",
+    "shots_on_target",
+    "passes",
+    "passes_completed",
+    "placements",
+    "placements_ok",
+)
+
+
 def goal_sources() -> tuple[str, ...]:
     hint = typing.get_type_hints(GoalSettings)["source"]
     return tuple(str(a) for a in typing.get_args(hint))
@@ -266,19 +282,7 @@ def _report(
 def total(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """The sums over the seeds (means for possession and placement time; p99 over all ticks)."""
     out: dict[str, Any] = {"seeds": len(runs)}
-    for key in (
-        "goals_for",
-        "goals_against",
-        "at_fault_crashes",
-        "defense_area_fouls",
-        "stop_fouls",
-        "shots",
-        "shots_on_target",
-        "passes",
-        "passes_completed",
-        "placements",
-        "placements_ok",
-    ):
+    for key in COUNTED:
         out[key] = sum(r[key] for r in runs)
     for key in ("fouls_for", "fouls_against"):
         c: Counter[str] = Counter()
@@ -339,17 +343,7 @@ def _print_table(summary: dict[str, Any]) -> None:
     )
     cols = (
         "seed",
-        "goals_for",
-        "goals_against",
-        "at_fault_crashes",
-        "defense_area_fouls",
-        "stop_fouls",
-        "shots",
-        "shots_on_target",
-        "passes",
-        "passes_completed",
-        "placements",
-        "placements_ok",
+        *COUNTED,
         "possession",
         "tick_us_p99",
         "sim_time_s",
