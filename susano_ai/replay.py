@@ -21,6 +21,7 @@ from pathlib import Path
 from .config import Config, config_from_dict
 from .datagram import Datagram
 from .logfile import LogReader
+from .proto import susano_record_pb2 as pb
 from .recording.reader import RecordingReader, read_config
 from .recording.records import proto_to_tick, tick_to_proto
 from .recording.writer import TickRecorder
@@ -99,15 +100,15 @@ def replay_recording(
     ``on_tick`` sees each replayed tick record (progress, a summary); it changes nothing."""
     reader = RecordingReader(path)
     topics = [TOPIC_TICK, TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL]
-    ticks: list[TickRecord] = []
+    # the tick records as their bytes in the file (a tenth of the decoded record), each decoded
+    # when its turn comes: a long recording's ticks fit in memory
+    ticks: list[bytes] = []
     raw: list[tuple[int, int, str, bytes, str]] = []  # (time, order, topic, data, source)
-    recorded_decisions: list[list[bytes]] = []
     for order, m in enumerate(reader.messages(topics)):
         if m.message is None:
             continue
         if m.topic == TOPIC_TICK:
-            ticks.append(proto_to_tick(m.message))
-            recorded_decisions.append([d.SerializeToString() for d in m.message.decisions])
+            ticks.append(m.data)
         else:
             msg = m.message
             raw.append((msg.t_recv_ns, order, m.topic, bytes(msg.data), msg.source))
@@ -115,7 +116,10 @@ def replay_recording(
     result = ReplayResult(complete_file=reader.report.complete, source_error=reader.report.error)
     core = TickCore(cfg)
     cursor = 0
-    for rec, decisions in zip(ticks, recorded_decisions, strict=True):
+    for data in ticks:
+        message = pb.TickRecord.FromString(data)
+        rec = proto_to_tick(message)
+        decisions = [d.SerializeToString() for d in message.decisions]
         inputs, cursor = _inputs_until(raw, cursor, rec.t_ns)
         out, mine = run_tick(
             core,

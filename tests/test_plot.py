@@ -52,6 +52,11 @@ def test_plot_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not mcap at all")
     assert main(["plot", str(junk)]) == 2
+    capsys.readouterr()
+    league = tmp_path / "match.log"
+    league.write_bytes(b"SSL_LOG_FILE" + (1).to_bytes(4, "big"))
+    assert main(["plot", str(league)]) == 2
+    assert "is an SSL league log: replay it into a recording first" in capsys.readouterr().err
     empty = tmp_path / "empty.mcap"
     rec = Recorder(empty, rec_settings(tmp_path))
     rec.start()

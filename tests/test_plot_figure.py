@@ -14,9 +14,16 @@ import pytest
 from matplotlib.patches import Circle
 
 from susano_ai.cli import build_parser, main
-from susano_ai.commands.plot import collect, field_figure, virtual_obstacles_of
+from susano_ai.commands.plot import (
+    BALL_COLOR,
+    OPPONENT_COLOR,
+    TARGET_STEP_MM,
+    collect,
+    field_figure,
+    virtual_obstacles_of,
+)
 from susano_ai.recording.writer import Recorder
-from susano_ai.tick.record import TickRecord
+from susano_ai.tick.record import RobotIntent, TickRecord
 from susano_ai.world import BallState, RobotState
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -105,23 +112,18 @@ def test_no_lateness_figure_for_a_replay(
 def test_plot_help_says_opponents_are_yellow() -> None:
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    text = sub.choices["plot"].format_help()  # type: ignore[union-attr]
+    text = " ".join(sub.choices["plot"].format_help().split())  # type: ignore[union-attr]
     assert "opponents yellow" in text and "grey" not in text
     assert "--field" in text
 
 
 def test_kicks_are_marked_once_per_kick() -> None:
-    from susano_ai.tick import record
-
-    intent_type = getattr(record, "RobotIntent", None)
-    if intent_type is None or "intents" not in TickRecord.__dataclass_fields__:
-        pytest.skip("tick records without the game layer's intents")
     ticks = _ticks(30)
     kicked = []
     for i, t in enumerate(ticks):
         kick = 4.0 if 10 <= i < 13 else 0.0  # one kick asked for three ticks
         chip = 2.0 if i == 20 else 0.0
-        intent = intent_type(5, "attacker", "kick", "push", 0.0, 0.0, kick=kick, chip=chip)
+        intent = RobotIntent(5, "attacker", "kick", "push", 0.0, 0.0, kick=kick, chip=chip)
         kicked.append(dataclasses.replace(t, intents=(intent,)))
     data = collect(kicked)
     assert [k[2] for k in data.kicks] == ["kick", "chip"]
@@ -130,3 +132,22 @@ def test_kicks_are_marked_once_per_kick() -> None:
     assert [line.get_label() for line in ax.lines].count("kick / chip") == 1
     markers = [line.get_marker() for line in ax.lines]
     assert "^" in markers and "v" in markers
+
+
+def test_a_target_that_follows_the_ball_does_not_fill_the_picture() -> None:
+    """The game layer moves a robot's target every tick: a star and a line again only once it
+    moved TARGET_STEP_MM from the last one drawn (a scenario's few targets are each drawn)."""
+    ticks = []
+    for i, t in enumerate(_ticks(100)):
+        d = dataclasses.replace(t.decisions[0], target_x=-800.0 + 10.0 * i)  # 10 mm a tick
+        ticks.append(dataclasses.replace(t, decisions=(d,)))
+    data = collect(ticks)
+    assert TARGET_STEP_MM == 250.0  # so: every 26 ticks (260 mm), 4 of the 100 targets
+    assert [x for x, _y in data.decisions[5].targets] == [-800.0, -540.0, -280.0, -20.0]
+    ax = field_figure(data, "moving target").axes[0]
+    assert len([line for line in ax.lines if line.get_gid() == "to-target-5"]) == 4
+    # and the ball's trace is above the opponents' traces, in its own colour
+    (ball,) = [line for line in ax.lines if line.get_label() == "ball"]
+    assert ball.get_color() == BALL_COLOR != OPPONENT_COLOR
+    opponents = [line for line in ax.lines if line.get_color() == OPPONENT_COLOR]
+    assert opponents and ball.get_zorder() > max(line.get_zorder() for line in opponents)

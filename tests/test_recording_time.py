@@ -5,6 +5,7 @@ the original's Unix times, and the scene's entities carry a lifetime and the sam
 from __future__ import annotations
 
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -14,6 +15,7 @@ from mcap.reader import make_reader
 from susano_ai.cli import main
 from susano_ai.clock import ManualClock
 from susano_ai.config import load_config
+from susano_ai.proto import susano_record_pb2 as pb
 from susano_ai.recording.reader import read_metadata, read_recording
 from susano_ai.recording.writer import SCENE_LIFETIME_PERIODS, Recorder
 from susano_ai.tick.record import TOPIC_SCENE, TOPIC_TICK, TOPIC_VISION
@@ -100,3 +102,13 @@ def test_the_foxglove_layout_opens_the_recording() -> None:
         return ids(node["first"]) + ids(node["second"])
 
     assert sorted(ids(layout["layout"])) == sorted(panels)  # every panel is placed
+    # every plotted path names fields the recording's /tick schema has
+    for path in paths:
+        assert path.startswith("/tick.")
+        descriptor = pb.TickRecord.DESCRIPTOR
+        for part in re.sub(r"\[[^\]]*\]|\{[^}]*\}", "", path[len("/tick.") :]).split("."):
+            assert part in descriptor.fields_by_name, f"{path}: no field {part!r}"
+            field = descriptor.fields_by_name[part]
+            descriptor = field.message_type if field.message_type is not None else descriptor
+        for cond in re.findall(r"\{(\w+)==", path):
+            assert cond in pb.Decision.DESCRIPTOR.fields_by_name

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pty
@@ -16,6 +17,7 @@ import pytest
 from susano_ai.cli import main
 from susano_ai.logfile import TYPE_TRACKER_2020, TYPE_VISION_2010, TYPE_VISION_2014, LogWriter
 from susano_ai.recording.reader import scan
+from susano_ai.tick.record import TickRecord
 from susano_ai.vision.codec import encode_detection
 from susano_ai.vision.frames import CameraFrame, DetectedRobot
 
@@ -103,9 +105,15 @@ def test_a_long_gap_is_skipped_not_ticked_through(
     assert 598 < end - start < 601 and 599 < end < 601  # from the last tick to the next packet
     assert scan(out).topic_counts["/tick"] == summary["ticks"]
     assert summary["robots"] and summary["robots"][0]["id"] == 1
+    # what this team AI would have commanded: never above the cap, never longer than ticked
+    robot = summary["robots"][0]
+    assert 0 < robot["commanded_top_speed"] <= 3.0
+    assert 0 < robot["commanded_moving_s"] <= summary["ticks"] * 0.016 + 1e-9
     # the text form says it too
     assert replay([str(log), "--config", "sim", "--out", str(tmp_path / "b.mcap")]) == 0
-    assert "gap: no packet for 599.0 s" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "gap: no packet for 599.0 s" in text
+    assert f"robot 1: commanded up to {robot['commanded_top_speed']:.2f} m/s" in text
 
 
 def test_force_replaces_an_existing_output(
@@ -123,6 +131,11 @@ def test_force_replaces_an_existing_output(
     assert replay([str(log), "--config", "sim", "--out", str(out), "--force"]) == 0
     assert out.stat().st_ino != first and scan(out).complete
     assert "wrote" in capsys.readouterr().out
+    # the input itself is never the output, even with --force
+    again = out.read_bytes()
+    assert replay([str(out), "--out", str(out), "--force"]) == 2
+    assert "is the input" in capsys.readouterr().err
+    assert out.read_bytes() == again
 
 
 def test_ctrl_c_leaves_a_partial_output_named_so(tmp_path: Path) -> None:
@@ -187,3 +200,69 @@ def test_replay_json_of_a_recording(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert 0 <= summary["identical"] <= 40 and summary["skipped_topics"] == {}
     # its datagrams are not vision packets: no world, no decisions, every tick differs
     assert summary["robots"] == [] and summary["identical"] == 0 and summary["differences"]
+
+
+def _golden_recordings() -> list[Path]:
+    here = Path(__file__).parent
+    return sorted((here / "golden").rglob("*.mcap"))
+
+
+def _two_targets() -> list[TickRecord]:
+    """Robot 1 drives to (0, 0), settles, is sent on to (500, 0) and settles there; robot 2
+    never gets there; an opponent beside the way."""
+    from test_recording import make_tick
+
+    out = []
+    x = -800.0
+    for i in range(160):
+        base = make_tick(i, robots=2)
+        assert base.world is not None
+        goal = (0.0, 0.0) if i < 80 else (500.0, 0.0)
+        step = max(-16.0, min(16.0, goal[0] - x))
+        x += step
+        me = dataclasses.replace(base.world.own[1], x=x, y=0.0, vx=step / 16.0, vy=0.0)
+        other = dataclasses.replace(base.world.own[0], x=-3000.0, y=0.0, vx=0.3, vy=0.0)
+        opp = dataclasses.replace(base.world.opponents[0], x=-400.0, y=300.0)
+        world = dataclasses.replace(base.world, own=(other, me), opponents=(opp,))
+        d0, d1 = base.decisions
+        d1 = dataclasses.replace(d1, target_x=goal[0], target_y=goal[1])
+        out.append(dataclasses.replace(base, world=world, decisions=(d0, d1)))
+    return out
+
+
+@pytest.mark.parametrize(
+    "source", [*_golden_recordings(), "two-targets"], ids=lambda p: getattr(p, "name", p)
+)
+def test_the_running_summary_is_the_sim_summary(source: Path | str) -> None:
+    """Replay's per-robot summary, built tick by tick without keeping the ticks, says what
+    ``summarize`` (the ``sim`` summary, which reads every tick twice) and ``top_speed`` say."""
+    import math
+
+    from susano_ai.commands.inspect import top_speed
+    from susano_ai.commands.replay import RobotSummary
+    from susano_ai.recording.reader import iter_ticks
+    from susano_ai.report import summarize
+
+    ticks = list(iter_ticks(source)) if isinstance(source, Path) else _two_targets()
+    running = RobotSummary()
+    targets: dict[int, tuple[float, float]] = {}
+    speeds: dict[int, list[float]] = {}
+    for rec in ticks:
+        running.add(rec)
+        for d in rec.decisions:
+            targets[d.robot_id] = (d.target_x, d.target_y)
+        for r in rec.world.own if rec.world is not None else ():
+            speeds.setdefault(r.id, []).append(math.hypot(r.vx, r.vy))
+    want = summarize(ticks, targets)
+    got = running.runs()
+    assert [r.id for r in got] == [r.id for r in want] and got
+    for g, w in zip(got, want, strict=True):
+        assert (g.target, g.reached, g.sides, g.ttps) == (w.target, w.reached, w.sides, w.ttps)
+        for name in ("time_s", "final_error_mm", "min_clearance_mm", "path_mm"):
+            a, b = getattr(g, name), getattr(w, name)
+            assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, abs=1e-6), name
+        assert g.max_speed == top_speed(speeds[g.id])
+    if source == "two-targets":  # reached its second target, once the first was reached too
+        robot = got[1]
+        assert robot.reached and robot.target == (500.0, 0.0) and 1.5 < robot.time_s < 2.6
+        assert not got[0].reached

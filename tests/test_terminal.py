@@ -159,3 +159,29 @@ def test_ctrl_c_reaches_sim_alone(tmp_path: Path) -> None:
     text = seen.decode(errors="replace")
     assert "robot 1:" in text
     assert "port lost" not in text and "simulator: simulator:" not in text
+
+
+def test_hints_name_the_program_as_it_was_started(tmp_path: Path) -> None:
+    """Outside ./dev the closing hint names the program the user started: ``python -m
+    susano_ai`` as such, the venv's script by its path when it is not the one on PATH, and
+    plain ``susano-ai`` when it is."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_replay_cli import T0, write_log
+
+    log = tmp_path / "a.log"
+    write_log(log, [(T0, 20)])
+    script = str(Path(sys.executable).parent / "susano-ai")
+    env = {k: v for k, v in os.environ.items() if k != "SUSANO_AI_DEV"}
+    hidden = dict(env, PATH="/usr/bin:/bin")  # the venv's bin not on PATH
+    shown = dict(env, PATH=f"{Path(script).parent}:/usr/bin:/bin")
+    runs = [
+        ([sys.executable, "-m", "susano_ai"], hidden, f"{sys.executable} -m susano_ai plot"),
+        ([script], hidden, f"{script} plot"),
+        (["susano-ai"], shown, "susano-ai plot"),
+    ]
+    for k, (program, run_env, hint) in enumerate(runs):
+        out = tmp_path / f"o{k}.mcap"
+        cmd = [*program, "replay", str(log), "--config", "sim", "--out", str(out)]
+        done = subprocess.run(cmd, capture_output=True, env=run_env, timeout=120, check=False)
+        assert done.returncode == 0, done.stderr
+        assert f"plot it: {hint} {out}\n" in done.stdout.decode()

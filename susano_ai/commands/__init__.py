@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
+import shutil
 import sys
 from typing import Any
 
@@ -63,6 +65,24 @@ DEV_ENV = "SUSANO_AI_DEV"
 
 def invocation(command: str) -> str:
     """How the user runs ``command``: ``./dev run COMMAND`` under the dev script (which sets
-    ``SUSANO_AI_DEV``), else ``susano-ai COMMAND``."""
-    prefix = os.environ.get(DEV_ENV)
-    return f"{prefix} {command}" if prefix else f"susano-ai {command}"
+    ``SUSANO_AI_DEV``), ``susano-ai COMMAND`` when that is the program on PATH, else the program
+    as it was started (``.venv/bin/susano-ai``, ``python -m susano_ai``)."""
+    prefix = os.environ.get(DEV_ENV) or _program()
+    return f"{prefix} {command}"
+
+
+def _program() -> str:
+    argv0 = sys.argv[0] if sys.argv else ""
+    if os.path.basename(argv0) == "__main__.py":  # python -m susano_ai
+        return f"{shlex.quote(sys.executable)} -m susano_ai"
+    on_path = shutil.which("susano-ai")
+    if not argv0 or (on_path is not None and _same_file(on_path, argv0)):
+        return "susano-ai"
+    return shlex.quote(argv0)
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False

@@ -3,8 +3,9 @@
 The summary is plain data (:func:`inspect_recording`, :func:`inspect_league_log`): printed for a
 person, or as JSON with ``--json``. Everything comes from the file itself: tick records (lateness,
 late and missed ticks, safety and referee states over time, the radio link, per-robot tracked
-motion, stage costs, game states), the raw vision and referee datagrams (packets per camera,
-score) and the recorder's gap markers.
+motion, stage costs, game states, the game layer's roles, skills and kicks), the raw vision and
+referee datagrams (packets per camera; game events, goals, score, fouls and cards) and the
+recorder's gap markers.
 """
 
 from __future__ import annotations
@@ -26,11 +27,13 @@ from ..proto import ssl_gc_referee_message_pb2 as ref_pb
 from ..proto import ssl_vision_wrapper_pb2 as vision_pb
 from ..recording.reader import RecordingError, RecordingReader
 from ..recording.records import proto_to_gap, proto_to_tick
-from ..recording.writer import TOPIC_GAP
+from ..recording.writer import METADATA_RUN, TOPIC_GAP
 from ..stats import percentile
 from ..tick.record import TOPIC_REFEREE, TOPIC_TICK, TOPIC_VISION, TickRecord
 from . import subparser
 
+# The label replay gives its output recordings (``susano-ai/run`` metadata).
+REPLAY_LABEL = "replay"
 # A robot's top speed is the highest speed it held over this many consecutive ticks (about 80 ms
 # at 16 ms): one tracking spike does not count.
 SPEED_WINDOW = 5
@@ -58,9 +61,10 @@ def register(sub: Any) -> None:
         "summarise a recording (MCAP) or a league log: timing, vision, radio, robots",
         "Summarise what a recording holds, without writing code: duration, ticks, late and\n"
         "missed ticks, tick lateness p50/p99/max, vision packets and rate per camera, rejections\n"
-        "by reason, referee commands and safety states over time, radio frames, TX status and\n"
-        "link outages, per robot its distance, top speed (held for 5 ticks, not a one-frame\n"
-        "spike) and time on target, stage costs, game states, score and recorder gaps.\n"
+        "by reason, referee commands and safety states over time, the referee's game events,\n"
+        "goals, score, fouls and cards, radio frames, TX status and link outages, per robot its\n"
+        "distance, top speed (held for 5 ticks, not a one-frame spike) and time on target, the\n"
+        "game layer's roles, skills and kicks, stage costs, game states and recorder gaps.\n"
         "A league log (SSL_LOG_FILE, .log or .log.gz) gives its records, vision and referee.\n\n"
         "examples:\n"
         "  susano-ai inspect recordings/susano-20261213-101500.mcap\n"
@@ -149,11 +153,18 @@ def _camera_packets(payloads: Iterable[tuple[int, bytes]]) -> tuple[dict[str, An
 
 
 def _referee(payloads: Iterable[tuple[int, bytes]], t0_ns: int) -> dict[str, Any]:
-    """Commands over time (from the packets), the last score, stages."""
+    """From the game controller's packets: commands and stages over time, its game events (each
+    new ``status_message``: the embedded simulator's referee names every goal, foul, card and
+    placement there), every goal (when the score went up), and the last score, cards and
+    fouls of each team."""
     times: list[float] = []
     commands: list[str] = []
     stages: list[str] = []
+    events: list[list[Any]] = []
+    goals: list[list[Any]] = []
     score: dict[str, int] = {}
+    teams: dict[str, dict[str, int]] = {}
+    status = ""
     packets = 0
     for t_ns, data in payloads:
         msg = ref_pb.Referee()
@@ -162,15 +173,39 @@ def _referee(payloads: Iterable[tuple[int, bytes]], t0_ns: int) -> dict[str, Any
         except DecodeError:
             continue
         packets += 1
-        times.append((t_ns - t0_ns) / 1e9)
+        t = (t_ns - t0_ns) / 1e9
+        times.append(t)
         commands.append(ref_pb.Referee.Command.Name(msg.command))
         stages.append(ref_pb.Referee.Stage.Name(msg.stage))
-        score = {"blue": msg.blue.score, "yellow": msg.yellow.score}
+        if msg.status_message != status:
+            status = msg.status_message
+            if status:
+                events.append([round(t, 3), status])
+        now = {"blue": msg.blue.score, "yellow": msg.yellow.score}
+        for name in ("blue", "yellow"):
+            if score and now[name] > score[name]:
+                goals.append([round(t, 3), name, now["blue"], now["yellow"]])
+        score = now
+        teams = {name: _team(getattr(msg, name)) for name in ("blue", "yellow")}
     return {
         "packets": packets,
         "commands": segments(times, commands),
         "stages": segments(times, stages),
+        "events": events,
+        "goals": goals,
         "score": score,
+        "teams": teams,
+    }
+
+
+def _team(info: Any) -> dict[str, int]:
+    return {
+        "score": info.score,
+        "fouls": info.foul_counter,
+        "yellow_cards": info.yellow_cards,
+        "red_cards": info.red_cards,
+        "ball_placement_failures": info.ball_placement_failures,
+        "timeouts_left": info.timeouts,
     }
 
 
@@ -203,9 +238,12 @@ def inspect_recording(path: Path) -> dict[str, Any]:
     last = ticks[-1] if ticks else None
     counts = dict(last.counts) if last is not None else {}
     cams, geometry = _camera_packets(vision)
+    run = report.metadata.get(METADATA_RUN, {})
     summary: dict[str, Any] = {
         "file": str(path),
         "kind": "mcap",
+        "label": run.get("label", ""),
+        "start_time": run.get("start_time", ""),
         "complete": report.complete,
         "read_error": report.error,
         "topics": dict(sorted(report.topic_counts.items())),
@@ -216,16 +254,19 @@ def inspect_recording(path: Path) -> dict[str, Any]:
             "geometry_packets": geometry,
             "cameras": cams,
             "rejections": _prefixed(counts, ("vision_rejected.",)),
+            "dropped": _edge_losses(counts, "vision"),
         },
         "referee": {
             **_referee(referee, t0),
             "rejections": _prefixed(counts, ("referee_rejected.",)),
+            "dropped": _edge_losses(counts, "referee"),
             "commands_in_force": segments(times, [r.referee_command for r in ticks]),
         },
         "radio": _radio(ticks, times),
         "safety": _states(times, [r.safety for r in ticks], ticks),
         "game_states": _states(times, [r.game_state for r in ticks], ticks),
         "robots": _robots(ticks),
+        "play": _play(ticks),
         "stages": {
             name: _us([r.stage_ns[name] for r in ticks if name in r.stage_ns])
             for name in sorted({k for r in ticks for k in r.stage_ns})
@@ -258,6 +299,55 @@ def _ticks(ticks: Sequence[TickRecord], counts: dict[str, int]) -> dict[str, Any
 def _prefixed(counts: dict[str, int], prefixes: tuple[str, ...]) -> dict[str, int]:
     return {
         k.split(".", 1)[1]: v for k, v in sorted(counts.items()) if k.startswith(prefixes) and v
+    }
+
+
+# A datagram edge's losses before the decoder (docs/recording.md, the edge counters).
+EDGE_LOSSES = ("rejected_sender", "kernel_dropped", "queue_dropped", "receive_errors")
+
+
+def _edge_losses(counts: dict[str, int], edge: str) -> dict[str, int]:
+    return {k: counts[f"{edge}.{k}"] for k in EDGE_LOSSES if counts.get(f"{edge}.{k}", 0)}
+
+
+def _play(ticks: Sequence[TickRecord]) -> dict[str, Any]:
+    """The game layer's part (``goals.source = "play"``; empty otherwise): per robot the
+    seconds in each role and skill, and the kicks and chips it asked for (one per start)."""
+    period = _period_s(ticks)
+    roles: dict[int, Counter[str]] = {}
+    skills: dict[int, Counter[str]] = {}
+    kicks: Counter[int] = Counter()
+    chips: Counter[int] = Counter()
+    asking: dict[int, str] = {}  # robot -> "kick" / "chip" asked for the tick before
+    for rec in ticks:
+        now: dict[int, str] = {}
+        for i in rec.intents:
+            roles.setdefault(i.robot_id, Counter())[i.role] += 1
+            skills.setdefault(i.robot_id, Counter())[i.skill] += 1
+            kind = "kick" if i.kick > 0 else "chip" if i.chip > 0 else ""
+            if kind:
+                now[i.robot_id] = kind
+                if asking.get(i.robot_id) != kind:
+                    (kicks if kind == "kick" else chips)[i.robot_id] += 1
+        asking = now
+    if not roles:
+        return {}
+
+    def seconds(c: Counter[str]) -> dict[str, float]:
+        return {k: round(n * period, 3) for k, n in sorted(c.items())}
+
+    return {
+        "robots": {
+            str(rid): {
+                "roles": seconds(roles[rid]),
+                "skills": seconds(skills[rid]),
+                "kicks": kicks[rid],
+                "chips": chips[rid],
+            }
+            for rid in sorted(roles)
+        },
+        "kicks": sum(kicks.values()),
+        "chips": sum(chips.values()),
     }
 
 
@@ -394,6 +484,8 @@ def render(s: dict[str, Any]) -> str:
         kinds = ", ".join(f"{k} {n}" for k, n in s["record_types"].items())
         out.append(f"records {s['records']}: {kinds}")
     else:
+        if s["label"] or s["start_time"]:
+            out.append(f"run {s['label'] or '-'}, started {s['start_time'] or '-'}")
         t = s["ticks"]
         lat = t["lateness"]
         out.append(
@@ -401,6 +493,11 @@ def render(s: dict[str, Any]) -> str:
             f"{t['overruns']}, not recorded {t['not_recorded']}); lateness p50 "
             f"{lat['p50_us']:.0f} us, p99 {lat['p99_us']:.0f} us, max {lat['max_us']:.0f} us"
         )
+        if s["label"] == REPLAY_LABEL:
+            out.append(
+                "  a replay's output: the lateness is the replayed recording's, the late and "
+                "missed counts are not counted offline"
+            )
     v = s["vision"]
     cams = ", ".join(
         f"camera {c}: {x['packets']} ({x['rate_hz']:.1f} Hz)" for c, x in v["cameras"].items()
@@ -408,14 +505,17 @@ def render(s: dict[str, Any]) -> str:
     out.append(f"vision {v['packets']} packets ({v['geometry_packets']} with geometry); {cams}")
     if v.get("rejections"):
         out.append("  rejected: " + _pairs(v["rejections"]))
+    if v.get("dropped"):
+        out.append("  not decoded: " + _pairs(v["dropped"]))
     r = s["referee"]
     out.append(f"referee {r['packets']} packets; commands: " + _changes(r["commands"]))
-    if r["score"]:
-        out.append(f"  score blue {r['score']['blue']} : yellow {r['score']['yellow']}")
+    out += _game_lines(r)
     if s["kind"] == "league_log":
         return "\n".join(out) + "\n"
     if r.get("rejections"):
         out.append("  rejected: " + _pairs(r["rejections"]))
+    if r.get("dropped"):
+        out.append("  not decoded: " + _pairs(r["dropped"]))
     radio = s["radio"]
     out.append(
         f"radio ({radio['backend']}) {radio['frames']} frames; TX status: "
@@ -432,6 +532,7 @@ def render(s: dict[str, Any]) -> str:
             f"robot {rid}: {x['distance_m']:.2f} m, top speed {x['top_speed']:.2f} m/s, "
             f"on target {x['on_target_s']:.1f} s"
         )
+    out += _play_lines(s["play"])
     stages = ", ".join(
         f"{k} {x['p50_us']:.0f}/{x['p99_us']:.0f}/{x['max_us']:.0f}" for k, x in s["stages"].items()
     )
@@ -442,6 +543,39 @@ def render(s: dict[str, Any]) -> str:
             f"recorder gaps {g['gaps']}: {g['ticks_lost']} ticks, {g['datagrams_lost']} datagrams"
         )
     return "\n".join(out) + "\n"
+
+
+def _game_lines(r: dict[str, Any]) -> list[str]:
+    """The referee's game events, goals, score, cards and fouls (when it sent any)."""
+    out = []
+    if r["events"]:
+        out.append("  events: " + _changes([[t, text] for t, text in r["events"]]))
+    if r["goals"]:
+        out.append(
+            "  goals: "
+            + ", ".join(f"{team} at {t:.1f} s ({b}:{y})" for t, team, b, y in r["goals"])
+        )
+    if r["score"]:
+        out.append(f"  score blue {r['score']['blue']} : yellow {r['score']['yellow']}")
+    for name, team in r.get("teams", {}).items():
+        if team["fouls"] or team["yellow_cards"] or team["red_cards"]:
+            out.append(
+                f"  {name}: fouls {team['fouls']}, yellow cards {team['yellow_cards']}, "
+                f"red cards {team['red_cards']}"
+            )
+    return out
+
+
+def _play_lines(play: dict[str, Any]) -> list[str]:
+    """The game layer's roles and skills per robot, and the kicks it asked for."""
+    if not play:
+        return []
+    out = [f"play: {play['kicks']} kicks and {play['chips']} chips asked for"]
+    for rid, x in play["robots"].items():
+        roles = ", ".join(f"{k} {v:.1f} s" for k, v in x["roles"].items())
+        skills = ", ".join(f"{k} {v:.1f} s" for k, v in x["skills"].items())
+        out.append(f"  robot {rid}: roles {roles}; skills {skills}")
+    return out
 
 
 def _pairs(d: dict[str, Any]) -> str:

@@ -17,10 +17,8 @@ from ..field import FieldGeometry
 from ..recording.reader import RecordingError, RecordingReader
 from ..recording.records import proto_to_tick
 from ..tick.record import TOPIC_TICK, TickRecord
-from . import subparser
-
-# The label replay gives its output recordings (``susano-ai/run`` metadata).
-REPLAY_LABEL = "replay"
+from . import invocation, subparser
+from .inspect import REPLAY_LABEL
 
 DESCRIPTION = """\
 Read a recording (a finished file through its index, or a torn one -- the daemon was killed --
@@ -29,11 +27,12 @@ up to its last complete chunk) and write PNGs to --out (default: next to the rec
   STEM-field.png     the field (project frame, own goal left), zoomed to where the robots
                      moved (--field: the whole field): each own robot's trace coloured by its
                      tracked speed (m/s) with its id at the trace's start, a dotted line from
-                     the robot to each target it was given (stars), the temporal target
-                     positions (TTPs, x); opponents yellow with their traces; at each own
-                     robot's closest approach to an opponent, that opponent's R_CR (solid) and
-                     E_CR (dashed) circles; the penalty areas' virtual obstacles the planner
-                     went round, with theirs; the ball's trace in orange and kicks (triangles)
+                     the robot to each target it was given (stars; a moving target again
+                     every 250 mm), the temporal target positions (TTPs, x); opponents
+                     yellow with their traces; at each own robot's closest approach to an
+                     opponent, that opponent's R_CR (solid) and E_CR (dashed) circles; the
+                     penalty areas' virtual obstacles the planner went round, with theirs;
+                     the ball's trace in orange and the kicks (^) and chips (v) asked for
   STEM-speed.png     per own robot over time (s): the commanded ramped speed SP(k), the cap in
                      force SP_max, the rule cap and the tracked speed (m/s)
   STEM-lateness.png  tick lateness (us): histogram with p50 / p99 / max, and over time; not
@@ -108,6 +107,12 @@ class PlotData:
     offline: bool = False  # written by replay: no lateness figure
 
 
+# A target is drawn again once it moved this far from the last one drawn: a scenario's targets
+# are each drawn, the game layer's (which follow the ball every tick) do not fill the picture.
+TARGET_STEP_MM = 250.0
+BALL_COLOR = "#ff5722"  # deep orange: apart from the yellow opponents
+
+
 def collect(ticks: Iterable[TickRecord]) -> PlotData:
     data = PlotData()
     t0: int | None = None
@@ -150,7 +155,7 @@ def collect(ticks: Iterable[TickRecord]) -> PlotData:
             if (
                 math.isfinite(d.target_x)
                 and math.isfinite(d.target_y)
-                and (not ds.targets or ds.targets[-1] != target)
+                and (not ds.targets or math.dist(ds.targets[-1], target) > TARGET_STEP_MM)
             ):
                 ds.targets.append(target)
                 me = world.own_robot(d.robot_id) if world is not None else None
@@ -208,8 +213,9 @@ def field_figure(data: PlotData, title: str, *, whole: bool = False) -> Any:
         ax.plot(s.x[-1], s.y[-1], "o", color=OPPONENT_COLOR, markersize=9, zorder=5)
     _clearances(ax, data)
     if data.ball.x:
-        ax.plot(data.ball.x, data.ball.y, color="#ff9800", linewidth=0.8, zorder=2, label="ball")
-        ax.plot(data.ball.x[-1], data.ball.y[-1], "o", color="#ff6d00", markersize=5, zorder=6)
+        ax.plot(data.ball.x, data.ball.y, color=BALL_COLOR, linewidth=1.3, zorder=6, label="ball")
+        ax.plot(data.ball.x[-1], data.ball.y[-1], "o", color=BALL_COLOR, markersize=6,
+                markeredgecolor="white", zorder=6)  # fmt: skip
     for k, (x, y, kind) in enumerate(data.kicks):
         marker = "^" if kind == "kick" else "v"
         ax.plot(x, y, marker, color="#ff3d00", markersize=8, markeredgecolor="white", zorder=8,
@@ -426,6 +432,12 @@ def run(args: argparse.Namespace) -> int:
         data = collect(ticks)
     except RecordingError as exc:
         print(f"susano-ai plot: {exc}", file=sys.stderr)
+        if _league_log(path):
+            print(
+                f"susano-ai plot: {path} is an SSL league log: replay it into a recording "
+                f"first ({invocation('replay')} {path} --config ... --out X.mcap), then plot that",
+                file=sys.stderr,
+            )
         return 2
     rep = reader.report
     state = "finished" if rep.complete else f"unfinished ({rep.error or 'no footer'})"
@@ -456,6 +468,15 @@ def run(args: argparse.Namespace) -> int:
     for target in written:
         print(f"wrote {target}")
     return 0
+
+
+def _league_log(path: Path) -> bool:
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(12)
+    except OSError:
+        return False
+    return head == b"SSL_LOG_FILE" or head[:2] == b"\x1f\x8b"
 
 
 def _from_metadata(data: PlotData, metadata: Any) -> None:

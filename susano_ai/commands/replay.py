@@ -9,6 +9,8 @@ import math
 import os
 import sys
 import time
+from array import array
+from collections import deque
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -24,7 +26,7 @@ from ..replay import (
     replay_recording,
     settings_not_recorded,
 )
-from ..report import RobotRun, summarize
+from ..report import RobotRun
 from ..tick.record import (
     TOPIC_CONTROL,
     TOPIC_REFEREE,
@@ -35,14 +37,14 @@ from ..tick.record import (
 )
 from ..units import s_to_ns
 from . import config_from_args, invocation, subparser
-from .inspect import LOG_TYPES, top_speed
-from .plot import REPLAY_LABEL
+from .inspect import LOG_TYPES, REPLAY_LABEL, SPEED_WINDOW
 
 # Topics replay reads, or knows it does not need (the scene is drawn from the ticks, gap markers
 # are reported from the file).
 _USED = {TOPIC_TICK, TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL}
 _KNOWN = _USED | {TOPIC_SCENE, TOPIC_GAP}
 PROGRESS_S = 0.25  # how often the progress line is redrawn (terminal only)
+MOVING_SPEED = 0.05  # m/s: a robot commanded faster than this is told to move
 
 
 def register(sub: Any) -> None:
@@ -60,9 +62,10 @@ def register(sub: Any) -> None:
         "--config for the team. A stretch without packets longer than --max-gap is skipped, not\n"
         "ticked through; records of other types (e.g. 2: old vision, 5: tracker) are counted.\n\n"
         "On a terminal a progress line shows the ticks and how many times real time; at the end\n"
-        "a summary per robot. --out is written only when the input could be read: as OUT.partial\n"
-        "while running, renamed at the end; Ctrl-C leaves the finished part as\n"
-        "OUT-partial.mcap. An existing OUT is refused unless --force.\n\n"
+        "a summary per robot (for a league log: what this AI would have commanded). --out is\n"
+        "written only when the input could be read: as OUT.partial while running, renamed at the\n"
+        "end; Ctrl-C leaves the finished part as OUT-partial.mcap. An existing OUT is refused\n"
+        "unless --force (never the input itself).\n\n"
         "Exit status: 0; 1 with --check when a tick differs, or a league log with nothing to\n"
         "replay; 2 the input or the config cannot be read; 130 interrupted.\n\n"
         "examples:\n"
@@ -112,6 +115,8 @@ def _replay(args: argparse.Namespace) -> int:
     except (ConfigError, RecordingError, OSError) as exc:
         return _fail(str(exc))
     out: Path | None = args.out
+    if out is not None and out.exists() and out.samefile(path):
+        return _fail(f"--out {out} is the input: not replacing it, even with --force")
     if out is not None and out.exists() and not args.force:
         return _fail(f"{out} exists; not overwriting it (--force replaces it)")
     partial = out.with_name(out.name + ".partial") if out is not None else None
@@ -170,7 +175,7 @@ def _replay(args: argparse.Namespace) -> int:
         else:
             recorder.close()
             os.replace(partial, out)
-    summary = _summary(path, league, result, packets, watch, report)
+    summary = _summary(path, league, result, packets, watch, report, cfg.tick.period_ms / 1e3)
     if not league and not args.config:
         summary["settings_not_recorded"] = settings_not_recorded(path, cfg)
     if out is not None:
@@ -205,17 +210,26 @@ class Watch:
         self.out = out
         self.tty = out.isatty()
         self.ticks = 0
-        self.records: list[TickRecord] = []
+        self.robots = RobotSummary()
         self.first_ns: int | None = None
         self.last_ns = 0
         self.covered_ns = 0  # time ticked through (a skipped gap counts one tick)
         self.started = time.monotonic()
         self._shown = 0.0
         self._drawn = False
+        # what the team AI commanded, per robot: top speed and ticks it was told to move
+        self.commanded_top: dict[int, float] = {}
+        self.commanded_moving: dict[int, int] = {}
 
     def on_tick(self, rec: TickRecord) -> None:
         self.ticks += 1
-        self.records.append(rec)
+        self.robots.add(rec)
+        for d in rec.decisions:
+            if math.isfinite(d.speed):
+                top = self.commanded_top.get(d.robot_id, 0.0)
+                self.commanded_top[d.robot_id] = max(top, d.speed)
+            moving = int(d.speed > MOVING_SPEED)
+            self.commanded_moving[d.robot_id] = self.commanded_moving.get(d.robot_id, 0) + moving
         if self.first_ns is None:
             self.first_ns = rec.t_ns
         elif rec.t_ns > self.last_ns:
@@ -242,14 +256,95 @@ class Watch:
             self._drawn = False
 
 
-def _robots(records: list[TickRecord]) -> list[RobotRun]:
-    """Per own robot that got a decision: the sim summary, toward its last decision's target."""
-    targets: dict[int, tuple[float, float]] = {}
-    for rec in records:
+class _Robot:
+    """One own robot's part of :class:`RobotSummary`."""
+
+    def __init__(self, rid: int) -> None:
+        self.run = RobotRun(rid, (math.nan, math.nan))
+        self.goal: tuple[float, float] | None = None  # its last decision's target
+        self.last: tuple[float, float] | None = None
+        self.path_mm = 0.0  # every tracked step so far
+        self.window: deque[float] = deque(maxlen=SPEED_WINDOW)
+        self.samples = 0
+        self.top = 0.0  # top_speed() of the speeds so far
+        self.low = math.inf  # their minimum, while fewer than SPEED_WINDOW
+        self.sides: set[int] = set()
+        # (s from the first tick, x, y, speed, path so far) of each tick since its target last
+        # changed: where it may have reached the target it had at the end
+        self.since: array[float] = array("d")
+
+    def step(self, t_s: float, x: float, y: float, speed: float, clearance: float) -> None:
+        if self.last is not None:
+            self.path_mm += math.dist(self.last, (x, y))
+        self.last = (x, y)
+        self.run.min_clearance_mm = min(self.run.min_clearance_mm, clearance)
+        self.samples += 1
+        self.window.append(speed)
+        if self.samples < SPEED_WINDOW:
+            self.low = min(self.low, speed)
+        else:
+            self.top = max(self.top, min(self.window))
+        if self.goal is not None:
+            self.since.extend((t_s, x, y, speed, self.path_mm))
+
+    def finish(self, tolerance_mm: float, speed_tol: float) -> RobotRun:
+        run = self.run
+        assert self.goal is not None
+        run.target = self.goal
+        run.path_mm = self.path_mm
+        if self.samples:  # top_speed(): with fewer samples than the window, their minimum
+            run.max_speed = self.top if self.samples >= SPEED_WINDOW else self.low
+        if self.last is not None:
+            run.final_error_mm = math.dist(self.last, self.goal)
+        for k in range(0, len(self.since), 5):
+            t, x, y, speed, path = self.since[k : k + 5]
+            if math.dist((x, y), self.goal) <= tolerance_mm and speed < speed_tol:
+                run.reached, run.time_s, run.path_mm = True, t, path
+                break
+        run.sides = frozenset(self.sides)
+        return run
+
+
+class RobotSummary:
+    """The ``sim`` summary of each own robot that got a decision (:func:`summarize`, toward its
+    last decision's target), built tick by tick: a replay of a long log does not keep its ticks.
+    Only the ticks since a robot's target last changed are kept, as five numbers each."""
+
+    def __init__(self, tolerance_mm: float = 20.0, speed_tol: float = 0.05) -> None:
+        self.tolerance_mm = tolerance_mm
+        self.speed_tol = speed_tol
+        self.t0_ns: int | None = None
+        self._robots: dict[int, _Robot] = {}
+
+    def add(self, rec: TickRecord) -> None:
+        if rec.world is None:
+            return
+        if self.t0_ns is None:
+            self.t0_ns = rec.t_ns
         for d in rec.decisions:
-            if math.isfinite(d.target_x) and math.isfinite(d.target_y):
-                targets[d.robot_id] = (d.target_x, d.target_y)
-    return summarize(records, targets)
+            r = self._robots.setdefault(d.robot_id, _Robot(d.robot_id))
+            goal = (d.target_x, d.target_y)
+            if r.goal is None or math.dist(goal, r.goal) > 1.0:
+                r.since = array("d")  # a new target: it has to be reached from here on
+            r.goal = goal
+            if d.side:
+                r.sides.add(d.side)
+            if math.isfinite(d.ttp_x):
+                r.run.ttps += 1
+        opponents = [(o.x, o.y) for o in rec.world.opponents]
+        t_s = (rec.t_ns - self.t0_ns) / 1e9
+        for robot in rec.world.own:
+            r = self._robots.setdefault(robot.id, _Robot(robot.id))
+            gaps = [math.hypot(x - robot.x, y - robot.y) for x, y in opponents]
+            speed = math.hypot(robot.vx, robot.vy)
+            r.step(t_s, robot.x, robot.y, speed, min(gaps, default=math.inf))
+
+    def runs(self) -> list[RobotRun]:
+        return [
+            r.finish(self.tolerance_mm, self.speed_tol)
+            for _rid, r in sorted(self._robots.items())
+            if r.goal is not None and all(map(math.isfinite, r.goal))
+        ]
 
 
 def _summary(
@@ -259,12 +354,9 @@ def _summary(
     packets: int,
     watch: Watch,
     report: Any,
+    period_s: float,
 ) -> dict[str, Any]:
-    runs = _robots(watch.records)
-    speeds: dict[int, list[float]] = {}
-    for rec in watch.records:
-        for r in rec.world.own if rec.world is not None else ():
-            speeds.setdefault(r.id, []).append(math.hypot(r.vx, r.vy))
+    runs = watch.robots.runs()
     s: dict[str, Any] = {
         "file": str(path),
         "kind": "league_log" if league else "mcap",
@@ -283,7 +375,9 @@ def _summary(
                 if math.isnan(run.final_error_mm)
                 else round(run.final_error_mm, 1),
                 "path_m": round(run.path_mm / 1000, 3),
-                "top_speed": round(top_speed(speeds.get(run.id, [])), 3),
+                "top_speed": round(run.max_speed, 3),
+                "commanded_top_speed": round(watch.commanded_top.get(run.id, 0.0), 3),
+                "commanded_moving_s": round(watch.commanded_moving.get(run.id, 0) * period_s, 3),
             }
             for run in runs
         ],
@@ -339,6 +433,13 @@ def _print(s: dict[str, Any], result: ReplayResult, out: TextIO) -> None:
         if not s["ticks"]:
             out.write("  nothing to replay: no tick record\n")
     for r in s["robots"]:
+        if s["kind"] == "league_log":  # the log's robots moved by themselves: what we'd command
+            out.write(
+                f"robot {r['id']}: commanded up to {r['commanded_top_speed']:.2f} m/s, told to "
+                f"move {r['commanded_moving_s']:.1f} s of {s['span_s']:.1f} s, last target "
+                f"({r['target'][0]:.0f}, {r['target'][1]:.0f})\n"
+            )
+            continue
         state = f"reached in {r['time_s']:4.1f} s" if r["reached"] else "not settled"
         err = "-" if r["final_error_mm"] is None else f"{r['final_error_mm']:.1f} mm"
         out.write(

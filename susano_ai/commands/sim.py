@@ -125,8 +125,9 @@ async def _main(args: argparse.Namespace, cfg: Config, scenario: Scenario) -> in
             code = await serve(
                 cfg,
                 duration_s=args.duration,
-                label=scenario.name,
-                scenario=scenario.source or scenario.name,
+                # a match plays the game layer: the scenario's gotos would override it
+                label="match" if args.match else scenario.name,
+                scenario=None if args.match else scenario.source or scenario.name,
                 on_tick=progress.on_tick,
                 started=started,
             )

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from ..config import Config, ConfigError
+from ..logs import configure_logging
 from ..scenario import find_scenario
 from ..settings import Side
 from ..signals import stop_on_signals
@@ -130,6 +131,8 @@ async def _main(sim: Simulator, duration: float | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config = config_from_args(args, default_profiles=("sim",))
+    # its log lines (the standard library's too) as the daemon's: colours only on a terminal
+    configure_logging(config.log.level, config.log.format)
     if args.speed is not None and not 0.01 <= args.speed <= 1000.0:
         print("susano-ai simulator: --speed must be within 0.01..1000", file=sys.stderr)
         return 2
