@@ -11,7 +11,6 @@ module, e.g. built by mypyc) or interpreted.
 from __future__ import annotations
 
 import argparse
-import importlib.machinery
 import json
 import os
 import platform
@@ -20,11 +19,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-import susano_ai
-
 from ..commands import config_from_args
 from ..logs import configure_logging
 from . import latency, replay, tick
+from .tick import compiled_modules
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +43,7 @@ def machine() -> dict[str, Any]:
         "python": platform.python_version(),
         "implementation": platform.python_implementation(),
         "platform": platform.platform(),
-        "compiled": compiled_modules(),
+        "compiled": compiled_modules(),  # [] when interpreted (tools/compile_core.py)
         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
     }
 
@@ -58,17 +56,6 @@ def _cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
-
-
-def compiled_modules() -> list[str]:
-    """The package's modules that are extension modules (compiled), by dotted name."""
-    root = Path(susano_ai.__file__).parent
-    suffixes = tuple(importlib.machinery.EXTENSION_SUFFIXES)
-    return sorted(
-        ".".join(("susano_ai", *p.relative_to(root).with_suffix("").parts)).split(".cpython")[0]
-        for p in root.rglob("*")
-        if p.name.endswith(suffixes)
-    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -123,7 +110,7 @@ def table(report: dict[str, Any]) -> str:
     lo99, hi99 = t["p99_ms_range"]
     rows = [
         f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, "
-        f"{'compiled: ' + ', '.join(m['compiled']) if m['compiled'] else 'interpreted'}; "
+        f"{_mode(m['compiled'])}; "
         f"goals: {report['goals']}; {report['started']}; load average "
         f"{_load(m['load_average'])} at the start",
         "",
@@ -149,6 +136,12 @@ def table(report: dict[str, Any]) -> str:
         f"{rep['x_realtime']:.1f} x real time ({rep['x_realtime_cpu']:.1f} x on CPU time) |"
     )
     return "\n".join(rows)
+
+
+def _mode(compiled: list[str]) -> str:
+    if not compiled:
+        return "interpreted"
+    return f"compiled ({len(compiled)} modules, mypyc: tools/compile_core.py)"
 
 
 def _load(values: list[float] | None) -> str:

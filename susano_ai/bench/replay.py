@@ -9,6 +9,12 @@ every tick again and comparing it with the recording. ``x_realtime`` is the reco
 (first to last tick, plus one period) over the replay's wall time (``x_realtime_cpu``: over its
 CPU time, steadier on a shared machine). The replay must find every tick identical;
 ``identical`` says whether it did.
+
+``tick_cpu`` is the tick core's own cost on the same inputs, measured once more without the
+reading, the comparison and the recorder: ``TickCore.step`` on the thread's CPU clock, the whole
+step per tick (mean over every tick, ``step_us``) and each stage (mean over the ticks that planned
+a robot, ``stage_us``; ``play``, the game layer, runs inside ``plan``). On a shared machine it is
+the steadiest number for comparing two versions (or interpreted and compiled) on one recording.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import argparse
 import json
 import tempfile
 import time
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
@@ -24,10 +31,11 @@ from ..commands import config_from_args
 from ..config import Config
 from ..datagram import Datagram
 from ..recording.reader import RecordingReader
+from ..recording.records import proto_to_tick
 from ..recording.writer import Recorder
-from ..replay import recorded_config, replay_recording
+from ..replay import _inputs_until, recorded_config, replay_recording
 from ..tick.core import TickCore, TickInputs, run_tick
-from ..tick.record import TOPIC_TICK, LinkStatus
+from ..tick.record import TOPIC_CONTROL, TOPIC_REFEREE, TOPIC_TICK, TOPIC_VISION, LinkStatus
 from ..units import ms_to_ns
 from .tick import _packets, live_gotos
 
@@ -86,6 +94,55 @@ def make_recording(cfg: Config, seconds: float, path: Path) -> int:
     return ticks
 
 
+def tick_cpu(path: Path, cfg: Config) -> dict[str, Any]:
+    """The tick core's CPU time on the inputs of the recording at ``path`` (module docstring)."""
+    ticks: list[tuple[int, int, bool]] = []
+    raw: list[tuple[int, int, str, bytes, str]] = []
+    topics = [TOPIC_TICK, TOPIC_VISION, TOPIC_REFEREE, TOPIC_CONTROL]
+    for order, m in enumerate(RecordingReader(path).messages(topics)):
+        if m.message is None:
+            continue
+        if m.topic == TOPIC_TICK:
+            rec = proto_to_tick(m.message)
+            ticks.append((rec.tick, rec.t_ns, rec.safety == "shutdown"))
+        else:
+            msg = m.message
+            raw.append((msg.t_recv_ns, order, m.topic, bytes(msg.data), msg.source))
+    raw.sort()
+    inputs: list[TickInputs] = []
+    cursor = 0
+    for _tick, t_ns, _shutdown in ticks:
+        got, cursor = _inputs_until(raw, cursor, t_ns)
+        inputs.append(got)
+    core = TickCore(cfg, perf_ns=time.thread_time_ns)
+    sums: dict[str, int] = defaultdict(int)
+    planned = 0
+    t0 = time.thread_time_ns()
+    for (tick, t_ns, shutdown), got in zip(ticks, inputs, strict=True):
+        out, _ = run_tick(
+            core,
+            tick,
+            t_ns,
+            got,
+            scheduled_ns=t_ns,
+            lateness_ns=0,
+            send=lambda _out: BENCH_LINK,
+            sink=None,
+            shutdown=shutdown,
+        )
+        if out.decisions:
+            planned += 1
+            for k, v in out.stage_ns.items():
+                sums[k] += v
+    total = time.thread_time_ns() - t0
+    return {
+        "ticks": len(ticks),
+        "planned_ticks": planned,
+        "step_us": total / max(len(ticks), 1) / 1e3,
+        "stage_us": {k: v / max(planned, 1) / 1e3 for k, v in sorted(sums.items())},
+    }
+
+
 def _span_ns(path: Path, period_ns: int) -> int:
     """First to last tick of the recording, plus one period."""
     times = [m.log_time_ns for m in RecordingReader(path).messages([TOPIC_TICK])]
@@ -111,6 +168,7 @@ def measure(cfg: Config, path: Path | None, seconds: float, runs: int) -> dict[s
             cpus.append(time.process_time() - c0)
             ticks = result.ticks
             identical = identical and result.all_identical
+        cpu_cost = tick_cpu(path, replay_cfg)
     walls.sort()
     wall = walls[len(walls) // 2]
     cpu = sorted(cpus)[len(cpus) // 2]
@@ -127,6 +185,7 @@ def measure(cfg: Config, path: Path | None, seconds: float, runs: int) -> dict[s
         "x_realtime_cpu": span / 1e9 / cpu if cpu > 0 else 0.0,
         "identical": identical,
         "runs": runs,
+        "tick_cpu": cpu_cost,
     }
 
 
@@ -153,5 +212,11 @@ def run(args: argparse.Namespace) -> int:
             f"(wall {report['wall_s']:.2f} s, {lo:.2f}-{hi:.2f}; on CPU time "
             f"{report['x_realtime_cpu']:.1f} x); "
             f"every tick identical: {report['identical']}"
+        )
+        c = report["tick_cpu"]
+        stages = "  ".join(f"{k} {v:.0f}" for k, v in c["stage_us"].items() if k != "send")
+        print(
+            f"  the tick core alone (CPU time): {c['step_us']:.0f} us a tick; over the "
+            f"{c['planned_ticks']} ticks that planned, stage us: {stages}"
         )
     return 0 if report["identical"] else 1

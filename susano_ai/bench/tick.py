@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import cProfile
+import importlib.machinery
 import json
 import math
 import multiprocessing
@@ -38,6 +39,8 @@ import time
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
+
+import susano_ai
 
 from ..clock import MonotonicClock
 from ..commands import config_from_args
@@ -133,6 +136,18 @@ def _machine_gaps(seconds: float) -> dict[str, float]:
         "gaps_over_1ms": sum(1 for g in gaps if g > STALL_NS),
         "max_gap_us": max(gaps, default=0) / 1e3,
     }
+
+
+def compiled_modules() -> list[str]:
+    """The package's modules that are extension modules (compiled, e.g. by mypyc into the copy
+    of the package that ``tools/compile_core.py`` builds), by dotted name; [] when interpreted."""
+    root = Path(susano_ai.__file__).parent
+    suffixes = tuple(importlib.machinery.EXTENSION_SUFFIXES)
+    return sorted(
+        ".".join(("susano_ai", *p.relative_to(root).with_suffix("").parts)).split(".cpython")[0]
+        for p in root.rglob("*")
+        if p.name.endswith(suffixes)
+    )
 
 
 def _spin_forever() -> None:  # the --load process
@@ -327,8 +342,11 @@ def measure(cfg: Config, args: argparse.Namespace, *, quiet: bool = False) -> di
     profile: list[dict[str, Any]] = []
     try:
         floor = _machine_gaps(min(args.seconds, 5.0))
+        compiled = compiled_modules()
         say(
-            f"goals: {cfg.goals.source}\n"
+            f"goals: {cfg.goals.source}; "
+            + (f"compiled: {len(compiled)} modules (mypyc)" if compiled else "interpreted")
+            + "\n"
             f"machine floor: a bare clock-reading loop for {floor['seconds']:.0f} s saw "
             f"{floor['gaps_over_1ms']} gaps over 1 ms, the longest {floor['max_gap_us']:.0f} us"
         )
@@ -371,6 +389,7 @@ def measure(cfg: Config, args: argparse.Namespace, *, quiet: bool = False) -> di
     stage_names = sorted({k for r in main for k in r["stages_us"]})
     report = {
         "goals": cfg.goals.source,
+        "compiled": compiled_modules(),
         "ticks": sum(r["ticks"] for r in main),
         "p50_ms": median([t["p50"] for t in tick]) / 1e3,
         "p99_ms": median([t["p99"] for t in tick]) / 1e3,

@@ -13,6 +13,7 @@ edge (front or side line, never behind the goal line).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from ..field import FieldGeometry, Rect
@@ -48,28 +49,54 @@ class PenaltyZone(NamedTuple):
         return Rect(self.x_min, self.x_max, self.y_min, self.y_max)
 
 
+# The zones of the last field, settings and opponent-area margin (identity of the two frozen
+# values, the margin by value and sign): (field, settings, margin, the keeper's zones, the others').
+# Every robot of a tick asks for the same ones.
+_zones_memo: list[
+    tuple[FieldGeometry, PlannerSettings, float, tuple[PenaltyZone, ...], tuple[PenaltyZone, ...]]
+] = []
+
+
 def penalty_zones(
     field: FieldGeometry, keeper: bool, limits: Limits, settings: PlannerSettings
 ) -> tuple[PenaltyZone, ...]:
     """The keep-out zones for one robot: the own area unless ``keeper``, the opponent area."""
+    opp_mm = limits.avoid_opponent_area_mm
+    memo = _zones_memo
+    if memo:
+        f, st, mm, keeper_zones, zones = memo[0]
+        if (
+            f is field
+            and st is settings
+            and mm == opp_mm
+            and math.copysign(1.0, mm) == math.copysign(1.0, opp_mm)
+        ):
+            return keeper_zones if keeper else zones
+    keeper_zones, zones = _penalty_zones(field, opp_mm, settings)
+    memo[:] = [(field, settings, opp_mm, keeper_zones, zones)]
+    return keeper_zones if keeper else zones
+
+
+def _penalty_zones(
+    field: FieldGeometry, opp_mm: float, settings: PlannerSettings
+) -> tuple[tuple[PenaltyZone, ...], tuple[PenaltyZone, ...]]:
+    """The zones of a keeper (the opponent area) and of the others (the own area too)."""
     inset = settings.virtual_obstacle_inset
     hl = field.length / 2.0
     h = field.penalty_width / 2.0
     depth = field.penalty_depth
-    m = max(settings.penalty_margin, limits.avoid_opponent_area_mm)
+    m = max(settings.penalty_margin, opp_mm)
     front = hl - depth
     opp = PenaltyZone(
         front - m, hl + m, -h - m, h + m, front - m, False,
         front + inset, h - inset, OPP_POS_ID, front + inset, -h + inset, OPP_NEG_ID,
     )  # fmt: skip
-    if keeper:
-        return (opp,)
     m = settings.penalty_margin
     own = PenaltyZone(
         -hl - m, -front + m, -h - m, h + m, -front + m, True,
         -front - inset, h - inset, OWN_POS_ID, -front - inset, -h + inset, OWN_NEG_ID,
     )  # fmt: skip
-    return (own, opp)
+    return (opp,), (own, opp)
 
 
 def move_target_out(x: float, y: float, zones: tuple[PenaltyZone, ...]) -> tuple[float, float]:
@@ -161,7 +188,10 @@ def zones_to_keep(
     its straight way there does not enter the area itself later (it may start inside it). Such a
     robot (a keeper that lost its role, one pushed in) drives out by the shortest way; one that
     slips into the margin on its way round the area (its way crosses the area) keeps the zone."""
-    if not any(z.x_min < rx < z.x_max and z.y_min < ry < z.y_max for z in zones):
+    for z in zones:
+        if z.x_min < rx < z.x_max and z.y_min < ry < z.y_max:
+            break
+    else:
         return zones
     kept = []
     for z in zones:

@@ -82,6 +82,42 @@ class Approach(NamedTuple):
     horizon_s: float
 
 
+# One robot of the world as obstacles_for uses it: its obstacle (x, y, R_CR, E_CR, id), its
+# velocity (m/s) and whether it moves faster than ``predict_min_speed``; with the id of an own robot
+# (so that a robot is not its own obstacle), None for an opponent. Only robots at finite positions.
+_Row = tuple[Obstacle, float, float, bool, int | None]
+# The last world's rows, with the world and settings they were built from (identity): the same
+# world is planned for every robot of a tick, so the rows are built once per tick. Both are frozen,
+# so the rows are what the loop below would build again; a new world or settings rebuilds them.
+_rows_memo: list[tuple[WorldState, PlannerSettings, list[_Row]]] = []
+
+
+def _world_rows(world: WorldState, settings: PlannerSettings) -> list[_Row]:
+    """The robots of ``world`` (opponents first, then own ones, id + 100) as ``_Row``s."""
+    memo = _rows_memo
+    if memo:
+        w, st, rows = memo[0]
+        if w is world and st is settings:
+            return rows
+    r = settings.r_cr
+    e = settings.e_cr
+    vmin2 = settings.predict_min_speed**2
+    isfinite = math.isfinite
+    rows = []
+    for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
+        for o in robots:
+            x = o.x
+            y = o.y
+            if not (isfinite(x) and isfinite(y)):
+                continue
+            vx = o.vx
+            vy = o.vy
+            own = o.id if offset else None
+            rows.append(((x, y, r, e, offset + o.id), vx, vy, vx * vx + vy * vy > vmin2, own))
+    memo[:] = [(world, settings, rows)]
+    return rows
+
+
 def obstacles_for(
     robot_id: int,
     world: WorldState,
@@ -95,40 +131,42 @@ def obstacles_for(
     With ``approach``, each robot moving faster than ``settings.predict_min_speed`` is placed
     where it will be when the two are closest: the time of closest approach of the two straight
     lines (``approach`` and the robot's tracked velocity), kept within [0, horizon_s]. A robot
-    moving with this one (no relative motion) or with a non-finite velocity stays where it is."""
+    moving with this one (no relative motion) or with a non-finite velocity stays where it is.
+
+    The robots' part that does not depend on this robot is built once per world
+    (``_world_rows``)."""
     r = settings.r_cr
     e = settings.e_cr
     isfinite = math.isfinite
-    out: list[Obstacle] = []
-    if approach is not None:
+    rows = _world_rows(world, settings)
+    out: list[Obstacle]
+    if approach is None:
+        out = [row[0] for row in rows if row[4] is None or row[4] != robot_id]
+    else:
+        out = []
         ax, ay, ux, uy, speed, horizon_s = approach
         # velocities stay in m/s and positions in mm, so times come out in ms
         sux = ux * speed * 1e-3
         suy = uy * speed * 1e-3
         horizon = horizon_s * 1e3
-        vmin2 = settings.predict_min_speed**2
         inf = math.inf
-    for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
-        for o in robots:
-            x = o.x
-            y = o.y
-            if (offset and o.id == robot_id) or not (isfinite(x) and isfinite(y)):
+        for ob, vx, vy, moving, own in rows:
+            if own is not None and own == robot_id:
                 continue
-            if approach is not None:
-                vx = o.vx
-                vy = o.vy
-                if vx * vx + vy * vy > vmin2:  # False for NaN
-                    wx = vx - sux  # its velocity relative to this robot
-                    wy = vy - suy
-                    w2 = wx * wx + wy * wy
-                    if 1e-12 < w2 < inf:  # finite: so is every product below
-                        t = ((ax - x) * wx + (ay - y) * wy) / w2
-                        if t > 0.0:
-                            if t > horizon:
-                                t = horizon
-                            x += vx * t
-                            y += vy * t
-            out.append((x, y, r, e, offset + o.id))
+            if moving:  # False for NaN
+                wx = vx - sux  # its velocity relative to this robot
+                wy = vy - suy
+                w2 = wx * wx + wy * wy
+                if 1e-12 < w2 < inf:  # finite: so is every product below
+                    x = ob[0]
+                    y = ob[1]
+                    t = ((ax - x) * wx + (ay - y) * wy) / w2
+                    if t > 0.0:
+                        if t > horizon:
+                            t = horizon
+                        out.append((x + vx * t, y + vy * t, r, e, ob[4]))
+                        continue
+            out.append(ob)
     ball = world.ball
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius

@@ -311,14 +311,31 @@ def excess_ranks(
 def field_box(field: FieldGeometry, inset: float | None = None) -> Box:
     """Where a robot's centre may be on the field: the playing area less ``inset`` (its radius
     unless a rule puts it on a line)."""
+    memo = _field_box_memo
+    if memo:
+        f, i, box = memo[0]
+        if f is field and (i is inset or (i is not None and inset is not None and _same(i, inset))):
+            return box
     r = field.robot_radius if inset is None else inset
-    return Box(
+    box = Box(
         "field",
         -field.half_length + r,
         field.half_length - r,
         -field.half_width + r,
         field.half_width - r,
     )
+    memo[:] = [(field, inset, box)]
+    return box
+
+
+# The last field box, with the field (identity: frozen) and inset it was built for: every robot of a
+# tick asks for the same one.
+_field_box_memo: list[tuple[FieldGeometry, float | None, Box]] = []
+
+
+def _same(a: float, b: float) -> bool:
+    """``a`` and ``b`` are the same number, sign of zero included (NaN is never the same)."""
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
 
 
 def violated(x: float, y: float, c: Constraints, field: Box | None) -> list[str]:
@@ -342,8 +359,12 @@ def legal_goal(
     fbox = None if c.goal_override is not None else field_box(field, c.field_inset)
     if c.goal_override is not None:
         goal = c.goal_override
-    if any(_inside_out(_shrunk(s, c.escape_margin), *robot) for s in c.keep_out):
-        goal = robot  # leave first: the nearest legal point to where it stands
+    rx, ry = robot
+    d = c.escape_margin
+    for s in c.keep_out:
+        if _inside_shrunk(s, d, rx, ry):
+            goal = robot  # leave first: the nearest legal point to where it stands
+            break
     bad = violated(*goal, c, fbox)
     if not bad:
         return goal
@@ -362,15 +383,17 @@ def legal_goal(
     return best
 
 
-def _shrunk(s: KeepOut, d: float) -> KeepOut:
-    """Keep-out shape ``s`` less ``d`` all round: the rule's own distance without the margin."""
+def _inside_shrunk(s: KeepOut, d: float, x: float, y: float) -> bool:
+    """True when (x, y) is inside keep-out shape ``s`` less ``d`` all round (the rule's own
+    distance without the margin)."""
     if d <= 0.0:
-        return s
+        return _inside_out(s, x, y)
     if isinstance(s, Disc):
-        return Disc(s.name, s.x, s.y, s.r - d)
+        return math.hypot(x - s.x, y - s.y) < s.r - d
     if isinstance(s, Capsule):
-        return Capsule(s.name, s.ax, s.ay, s.bx, s.by, s.r - d)
-    return Box(s.name, s.x_min + d, s.x_max - d, s.y_min + d, s.y_max - d)
+        px, py = _segment_point(s, x, y)
+        return math.hypot(x - px, y - py) < s.r - d
+    return s.x_min + d < x < s.x_max - d and s.y_min + d < y < s.y_max - d
 
 
 def _single_fix(

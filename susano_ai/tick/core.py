@@ -25,6 +25,7 @@ from typing import Protocol
 from ..config import Config
 from ..datagram import Datagram
 from ..field import FieldGeometry
+from ..planner.improved import planned_velocity
 from ..planner.planner import plan
 from ..planner.types import Decision, Goal, Limits, PlannerState
 from ..radio.payload import encode_frames
@@ -61,6 +62,8 @@ from .record import (
 )
 
 MAX_ROBOTS_PER_FRAME = 16
+_FRESH = PlannerState()  # a robot's planner state before its first step (frozen: shared)
+_NO_INTENTS: tuple[RobotIntent, ...] = ()
 
 PlanFn = Callable[
     [PlannerState, RobotState, Goal, WorldState, FieldGeometry, Limits, PlannerSettings],
@@ -297,7 +300,7 @@ class TickCore:
             self._known_ids.update(r.id for r in world.own)
             stale = self._stale_robots(world, t_ns)
         active: dict[int, tuple[str, ...]] = {}
-        self._intents = ()
+        self._intents = _NO_INTENTS  # typed: compiled, a literal () would narrow it to tuple[()]
         if safety == SAFETY_OK and world is not None:
             decisions, commands = self._plan_robots(world, game, stale, errors, active, stage)
         else:
@@ -398,19 +401,28 @@ class TickCore:
         decisions: list[Decision] = []
         commands: dict[int, RobotCommand] = {}
         f = world.field
+        # the constraints and the planner's limits depend on the robot only through these three
+        # (keeper, kicker, excess rank): built once per tick for each combination
+        made: dict[tuple[bool, bool, int | None], Constraints] = {}
+        improved = self._cfg.planner.mode == "improved" and self._plan is plan
+        planned: dict[int, tuple[float, float]] | None = {} if improved else None
+        limits_of: dict[tuple[bool, bool, int | None], Limits] = {}
         for robot in world.own:
             if robot.id not in wanted:
                 continue
-            c = constraints_for(
-                game,
-                robot.id,
-                kicker=robot.id == kicker,
-                excess_rank=ranks.get(robot.id),
-                ball=ball,
-                field=f,
-                rules=rules,
-                stop_speed=self._cfg.safety.stop_speed,
-            )
+            key = (robot.id == game.keeper_id, robot.id == kicker, ranks.get(robot.id))
+            c = made.get(key)
+            if c is None:
+                c = made[key] = constraints_for(
+                    game,
+                    robot.id,
+                    kicker=robot.id == kicker,
+                    excess_rank=ranks.get(robot.id),
+                    ball=ball,
+                    field=f,
+                    rules=rules,
+                    stop_speed=self._cfg.safety.stop_speed,
+                )
             active[robot.id] = c.names
             goal = goals.get(robot.id)
             target = c.goal_override or ((goal.x, goal.y) if goal is not None else None)
@@ -425,21 +437,32 @@ class TickCore:
                 continue
             theta = goal.theta if goal is not None and c.goal_override is None else None
             act = goal if goal is not None and c.may_touch_ball else None
-            goal = Goal(
+            goal = Goal(  # positional (x, y, theta, keeper, kicker, kick, chip, dribbler)
                 legal[0],
                 legal[1],
                 theta,
                 c.may_enter_own_area,
                 robot.id == kicker,
-                kick=act.kick if act else 0.0,
-                chip=act.chip if act else 0.0,
-                dribbler=act.dribbler if act else 0.0,
+                act.kick if act else 0.0,
+                act.chip if act else 0.0,
+                act.dribbler if act else 0.0,
             )
-            state = self._states.get(robot.id, PlannerState())
+            state = self._states.get(robot.id)
+            if state is None:
+                state = _FRESH
             try:
-                new_state, decision = self._plan(
-                    state, robot, goal, world, f, self._limits(c, f), self._cfg.planner
-                )
+                limits = limits_of.get(key)
+                if limits is None:
+                    limits = limits_of[key] = self._limits(c, f)
+                if planned is None:
+                    new_state, decision = self._plan(
+                        state, robot, goal, world, f, limits, self._cfg.planner
+                    )
+                else:  # improved mode: the teammates planned earlier this tick (issue 14)
+                    new_state, decision = plan(
+                        state, robot, goal, world, f, limits, self._cfg.planner, planned
+                    )
+                    planned[robot.id] = planned_velocity(decision)
             except Exception as exc:  # one robot's failure must not stop the others
                 errors.append(f"planner robot {robot.id}: {type(exc).__name__}: {exc}")
                 self._states.pop(robot.id, None)
@@ -449,15 +472,15 @@ class TickCore:
             self._states[robot.id] = new_state
             decisions.append(decision)
             cmd = decision.command
-            commands[robot.id] = RobotCommand(
+            commands[robot.id] = RobotCommand(  # positional, in the field order
                 robot.id,
                 cmd.forward,
                 cmd.left,
                 cmd.angular,
-                kick=goal.kick,
-                chip=goal.chip,
-                dribbler=goal.dribbler,
-                stop=decision.settled and not (goal.kick or goal.chip or goal.dribbler),
+                goal.kick,
+                goal.chip,
+                goal.dribbler,
+                decision.settled and not (goal.kick or goal.chip or goal.dribbler),
             )
         return decisions, commands
 
