@@ -1,11 +1,13 @@
 """The improved planner (``planner.mode = "improved"``, issue 14): the mode switch leaves the
 paper's mode untouched, the improved mode is deterministic, passes the moving scenarios without
-contact or crash, predicts teammates with their planned velocities, and caps the closing speed
-by the crash rule."""
+contact or crash, predicts teammates with their planned velocities, caps the closing speed by
+the crash rule, drives a standing scene on a planned path (track.py) within 15 % of the bound,
+and passes teammates by the traffic rule without switching sides."""
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import pytest
@@ -13,17 +15,32 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from susano_ai.bench.harness import SimParams, simulate
-from susano_ai.config import load_field_profile
+from susano_ai.config import load_config, load_field_profile
+from susano_ai.datagram import Datagram
 from susano_ai.planner.improved import crash_cap, planned_velocity, swept_obstacles
 from susano_ai.planner.planner import plan
+from susano_ai.planner.route import route_length, route_points
+from susano_ai.planner.track import TrackState, rounded_path
 from susano_ai.planner.types import Goal, Limits, PlannerState
 from susano_ai.scenario import find_scenario
 from susano_ai.settings import PlannerSettings
+from susano_ai.sim.core import SimulatorCore
+from susano_ai.sim.setup import RobotStart, SimSetup
+from susano_ai.tick.core import TickCore, TickInputs, TickOutput
+from susano_ai.units import ms_to_ns, s_to_ns
 from susano_ai.world import RobotState, WorldState
 
 PAPER = PlannerSettings()
 IMPROVED = dataclasses.replace(PAPER, mode="improved")
 FIELD = load_field_profile("div-a-2026")
+
+
+def _segment_distance(
+    p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
+) -> float:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    u = max(min(((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy), 1.0), 0.0)
+    return math.hypot(a[0] + u * dx - p[0], a[1] + u * dy - p[1])
 
 
 def _world(own: tuple[RobotState, ...], opponents: tuple[RobotState, ...] = ()) -> WorldState:
@@ -121,3 +138,106 @@ def test_improved_never_exceeds_the_rule_cap_and_stays_finite(
     new, dec = plan(state, me, Goal(2000.0, 500.0, 0.0), world, FIELD, Limits(cap), IMPROVED)
     assert 0.0 <= dec.speed <= cap + 1e-12
     assert all(math.isfinite(v) for v in (dec.command.forward, dec.command.left, new.speed))
+
+
+def test_a_standing_scene_is_driven_on_a_planned_path_within_the_bound() -> None:
+    res = simulate(find_scenario("crowd-eleven"), IMPROVED, SimParams(seed=1), keep_trace=False)
+    assert res.reached and res.contacts == 0 and res.min_gap_mm >= 100.0, res.min_gap_mm
+    assert "path" in res.notes
+    assert res.ratio <= 1.15, res.ratio
+
+
+def test_the_path_holds_while_the_scene_stands_and_is_dropped_when_a_robot_moves() -> None:
+    me = RobotState(0, -2000.0, 0.0, 0.0)
+    goal = Goal(2000.0, 0.0)
+    standing = _world((me,), (RobotState(3, 0.0, 50.0, 0.0),))
+    state, dec = plan(PlannerState(), me, goal, standing, FIELD, Limits(), IMPROVED)
+    assert dec.note == "path" and isinstance(state, TrackState) and state.path is not None
+    again, _ = plan(state, me, goal, standing, FIELD, Limits(), IMPROVED)
+    assert isinstance(again, TrackState) and again.path is state.path  # not planned again
+    moving = _world((me,), (RobotState(3, 0.0, 50.0, 0.0, 0.0, 1.0),))
+    after, dec3 = plan(state, me, goal, moving, FIELD, Limits(), IMPROVED)
+    assert dec3.note != "path" and not isinstance(after, TrackState)
+    # a goal that jitters by a few mm keeps the path; one that moves further plans again
+    nudged, _ = plan(state, me, Goal(2005.0, 3.0), standing, FIELD, Limits(), IMPROVED)
+    assert isinstance(nudged, TrackState) and nudged.path is state.path
+    moved, _ = plan(state, me, Goal(2000.0, 300.0), standing, FIELD, Limits(), IMPROVED)
+    assert isinstance(moved, TrackState) and moved.path is not state.path
+    # the paper's mode never plans a path
+    paper_state, paper_dec = plan(PlannerState(), me, goal, standing, FIELD, Limits(), PAPER)
+    assert paper_dec.note != "path" and not isinstance(paper_state, TrackState)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    oy=st.floats(-250.0, 250.0),
+    tx=st.floats(1000.0, 3000.0),
+    ty=st.floats(-1500.0, 1500.0),
+)
+def test_a_rounded_path_keeps_out_of_the_circles_and_brakes_to_rest(
+    oy: float, tx: float, ty: float
+) -> None:
+    circles = [(0.0, oy, 290.0)]
+    points = [(-2000.0, 0.0), (0.0, oy + 350.0), (tx, ty)]
+    xs, ys, s, v = rounded_path(points, circles, 2.4, 2.7, 3.0)
+    # the corner is rounded inside its room: never closer than the circle, or than the
+    # straight legs themselves come
+    legs = min(_segment_distance((0.0, oy), a, b) for a, b in itertools.pairwise(points))
+    for x, y in zip(xs, ys, strict=True):
+        assert math.hypot(x, y - oy) >= min(290.0, legs) - 1.0  # path_is_clear: 1 mm
+    assert v[-1] == 0.0 and all(0.0 <= u <= 3.0 for u in v)
+    for k in range(len(v) - 1):  # never faster than braking at 2.7 m/s^2 allows
+        assert v[k] ** 2 <= v[k + 1] ** 2 + 2e-3 * 2.7 * (s[k + 1] - s[k]) + 1e-9
+    assert s == sorted(s) and s[-1] >= math.dist(points[0], points[-1]) - 1e-6
+
+
+def test_the_look_ahead_measures_the_whole_way_round() -> None:
+    wall = [(0.0, y, 290.0, 315.0, k) for k, y in enumerate((-450.0, 0.0, 450.0, 900.0))]
+    straight = route_length(-2000.0, 0.0, 2000.0, 0.0, [], [], [], FIELD, 580.0)
+    assert straight == pytest.approx(4000.0)
+    around = route_length(-2000.0, 0.0, 2000.0, 0.0, wall, [], [], FIELD, 580.0)
+    assert around > 4000.0
+    corners = route_points(-2000.0, 0.0, 2000.0, 0.0, wall, [], [], FIELD, 580.0)
+    assert corners[-1] == (2000.0, 0.0) and len(corners) >= 2
+    length = math.dist((-2000.0, 0.0), corners[0]) + sum(
+        math.dist(a, b) for a, b in itertools.pairwise(corners)
+    )
+    assert length == pytest.approx(around)
+
+
+def test_teammates_keep_to_one_side_and_never_switch() -> None:
+    for name in ("own-circle-eight", "own-reform-eleven", "symmetric-tie"):
+        res = simulate(find_scenario(name), IMPROVED, SimParams(seed=2), keep_trace=False)
+        assert res.reached and res.contacts == 0, name
+        assert res.team_side_switches == 0, name
+        assert res.min_gap_mm >= 50.0, (name, res.min_gap_mm)
+
+
+def _tick_run(mode: str, seconds: float) -> list[TickOutput]:
+    """The simulator and the real tick core back to back (as tests/test_play_skills.py), two own
+    robots going to their formation spots, in ``mode``."""
+    cfg = load_config(["sim"], [f'planner.mode="{mode}"'])
+    setup = SimSetup(own=(RobotStart(1, -1000.0, 0.0, 0.0), RobotStart(2, 1000.0, 0.0, math.pi)))
+    sim = SimulatorCore(cfg, setup)
+    tick = TickCore(cfg)
+    period = ms_to_ns(cfg.tick.period_ms)
+    outs = []
+    for k in range(round(s_to_ns(seconds) / period)):
+        t = k * period
+        sim.run_until(t)
+        vision = [Datagram(t, p, "") for p in sim.due_packets(t)]
+        out = tick.step(k, t, TickInputs(vision=vision, referee=[]))
+        outs.append(out)
+        for frame in out.frames:
+            sim.receive_radio(frame)
+    return outs
+
+
+def test_the_tick_plans_every_robot_in_the_improved_mode_and_repeats_itself() -> None:
+    a = _tick_run("improved", 2.0)
+    b = _tick_run("improved", 2.0)
+    assert [o.commands for o in a] == [o.commands for o in b]  # deterministic
+    planned = [d for o in a for d in o.decisions]
+    assert {d.robot_id for d in planned} == {1, 2}
+    assert all(o.counts.get("planner_errors", 0) == 0 for o in a)
+    assert any(d.speed > 0.5 for d in planned)

@@ -17,9 +17,11 @@ What differs from the paper's mode (docs/planner.md, "Improved mode"):
    speed: the robot passes behind or ahead of the whole track, never through it, and a robot
    that reverses or turns finds a margin there. The circles are close enough to be one group.
 3. Teammates. An own robot with an entry in ``planned`` (its velocity commanded earlier this
-   tick) is predicted with that velocity instead of its tracked one. Against a teammate, and
-   against any robot this one could no longer brake short of, the held side never flips while
-   it is open (the hysteresis is pi).
+   tick) is predicted with that velocity instead of its tracked one. A group made of teammates
+   only is passed by the traffic rule: on side ``_TEAM_SIDE`` (the robot keeps right of its
+   line, as the teammate coming the other way does) while that side is open. Against a
+   teammate, and against any robot this one could no longer brake short of, the held side
+   never flips while it is open (the hysteresis is pi).
 4. Speed. The command ramps up at ``improved_accel`` and down at most at ``improved_brake``
    toward the smallest of: the braking curve sqrt(2 a (D - 5 mm - one tick of travel)) with
    ``improved_decel``, ``improved_final_gain`` * D, and the turn at the TTP, taken at the speed
@@ -34,26 +36,35 @@ What differs from the paper's mode (docs/planner.md, "Improved mode"):
    velocity along the centre line stays under sqrt(v0^2 + 2 a gap), gap = centre distance -
    180 mm, v0 = ``crash_speed`` (1.2 m/s, the rule's 1.5 minus a margin) for an opponent and 0
    for a teammate (60 mm of air kept): a touch is never a foul of ours.
+6. A standing scene (every other robot slower than ``predict_min_speed``, no ball or rule disc
+   to avoid): the whole path is planned once, from (nearly) rest and outside every circle, and
+   followed (``track.py``): the rules' own path (``route.py``, the first group's side chosen by
+   the whole way round) on tangent circles ``_SWINGS_MM`` larger than the clearance circles,
+   its corners rounded inside their room, a time-optimal speed profile along it; of the
+   candidates the one with the shortest profile time. It holds while the scene stands; when
+   a robot moves (or the robot leaves its path) the reactive rules above drive.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from ..field import FieldGeometry
 from ..settings import PlannerSettings
 from ..world import RobotState, WorldState
-from .avoidance import Obstacle, avoid, closing_cap, guard_heading, virtual_obstacles
+from .avoidance import Avoidance, Obstacle, avoid, closing_cap, guard_heading, virtual_obstacles
 from .penalty import (
     OPP_NEG_ID,
     OPP_POS_ID,
     OWN_NEG_ID,
     OWN_POS_ID,
+    PenaltyZone,
     move_target_out,
     penalty_zones,
     zones_to_keep,
 )
+from .route import route_length, route_points
 from .speed import eq18_cap, turn_radius
 from .steps import (
     BALL_ID,
@@ -66,6 +77,14 @@ from .steps import (
     checked_inputs,
     push_target,
 )
+from .track import (
+    TrackedPath,
+    TrackState,
+    heading_and_speed,
+    path_is_clear,
+    profile_time,
+    rounded_path,
+)
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 
 # The planner's tick (s): the improved ramp is an acceleration, applied per 16 ms call.
@@ -77,6 +96,21 @@ _BRAKE_OFFSET_MM = 5.0
 # A moving robot's track is drawn with circles at most this far apart (mm).
 _TRACK_STEP_MM = 150.0
 _MAX_TRACK = 6
+# A path (track.py) is tried with tangent circles this much (mm) larger than the clearance
+# circles; the one with the shortest profile time is driven.
+_SWINGS_MM = (60.0, 120.0, 240.0)
+# A standing robot that moved further than this (mm) since the path was planned drops it.
+_MOVED_MM = 30.0
+# A goal that moved less than this (mm) keeps its path (its last stretch goes straight at the
+# goal as it is now): a goal jittering with the ball's noise does not plan again every tick.
+_GOAL_MOVED_MM = 20.0
+# The last stretch of a planned path (mm): straight at the target.
+_FINAL_MM = 150.0
+# A path is planned only below this speed (m/s); on the move the reactive rules drive.
+_PLAN_MAX_SPEED = 0.5
+# The traffic rule: a group of teammates only is passed on this side (-1: the robot keeps right
+# of the line to its target, like the teammate coming the other way), while that side is open.
+_TEAM_SIDE = -1
 _VIRTUAL_IDS = (OWN_POS_ID, OWN_NEG_ID, OPP_POS_ID, OPP_NEG_ID)
 # The safety net brakes before a standing robot's circle of this radius (mm): 40 mm of air.
 _TOUCH_MM = CONTACT_MM + 40.0
@@ -136,14 +170,28 @@ def plan_improved(
 
     # 3. avoidance
     virtuals = virtual_obstacles(zones, settings.r_cr, settings.e_cr)
+    tracked = _follow_path(
+        state, robot, goal, world, limits, settings, planned, tx, ty, dist, obstacles, zones,
+        virtuals, field, measured, last, cap_rule, bodies,
+    )  # fmt: skip
+    if tracked is not None:
+        return tracked
     held_id = state.blocker_id
     hysteresis = _hysteresis(rx, ry, measured, held_id, obstacles, settings)
     clearance = settings.improved_clearance
+    width = max(settings.pass_width, 2.0 * clearance)
     av = avoid(
         rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
-        held_id=held_id, held_side=state.side,
-        pass_width=max(settings.pass_width, 2.0 * clearance), hysteresis=hysteresis,
+        held_id=held_id, held_side=state.side, pass_width=width, hysteresis=hysteresis,
     )  # fmt: skip
+    if av.side != 0 and av.side != _TEAM_SIDE and all(m >= OWN_ID_OFFSET for m in av.members):
+        # a group of teammates only: the traffic rule, kept while that side is open
+        again = avoid(
+            rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
+            held_id=av.blocker_id, held_side=_TEAM_SIDE, pass_width=width, hysteresis=math.pi,
+        )  # fmt: skip
+        if again.side == _TEAM_SIDE:
+            av = again
     phi = math.atan2(dy, dx) + av.angle
     obstacles.extend(virtuals)
     inside.extend(obstacles)
@@ -207,6 +255,218 @@ def plan_improved(
         cap_d, cap_t, cap_rule, sp_max, speed, math.atan2(hy, hx), command, False, note,
         cap_a, av.members, av.waiting,
     )  # fmt: skip
+
+
+def _standing_scene(
+    robot: RobotState,
+    world: WorldState,
+    limits: Limits,
+    settings: PlannerSettings,
+    planned: Mapping[int, tuple[float, float]] | None,
+) -> tuple[tuple[int, float, float], ...] | None:
+    """Every other robot as (id, x, y) when all of them stand (and neither the ball nor a rule
+    disc is avoided); None otherwise."""
+    if limits.avoid_ball_mm > 0.0 or limits.keep_out:
+        return None
+    vmin2 = settings.predict_min_speed**2
+    out: list[tuple[int, float, float]] = []
+    for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
+        for o in robots:
+            if offset and o.id == robot.id:
+                continue
+            if not (math.isfinite(o.x) and math.isfinite(o.y)):
+                continue
+            vx, vy = o.vx, o.vy
+            if offset and planned is not None and o.id in planned:
+                vx, vy = planned[o.id]
+            if not vx * vx + vy * vy <= vmin2:  # NaN counts as moving
+                return None
+            out.append((offset + o.id, o.x, o.y))
+    return tuple(out)
+
+
+def _same_scene(
+    a: tuple[tuple[int, float, float], ...], b: tuple[tuple[int, float, float], ...]
+) -> bool:
+    if len(a) != len(b):
+        return False
+    lim2 = _MOVED_MM * _MOVED_MM
+    for (ia, xa, ya), (ib, xb, yb) in zip(a, b, strict=True):
+        if ia != ib or (xa - xb) ** 2 + (ya - yb) ** 2 > lim2:
+            return False
+    return True
+
+
+def _plan_path(
+    rx: float,
+    ry: float,
+    measured: float,
+    tx: float,
+    ty: float,
+    goal: Goal,
+    obstacles: list[Obstacle],
+    zones: Sequence[PenaltyZone],
+    virtuals: list[Obstacle],
+    field: FieldGeometry,
+    settings: PlannerSettings,
+    cap_rule: float,
+    scene: tuple[tuple[int, float, float], ...],
+) -> TrackedPath | None:
+    """The path of ``track.py`` from the robot to the target: of the candidates drawn with the
+    tangent circles ``_SWINGS_MM`` larger than the clearance circles, the clear one with the
+    shortest profile time; None when none is clear."""
+    width = max(settings.pass_width, 2.0 * settings.improved_clearance)
+    v_max = min(settings.sp_max, cap_rule)
+    circles = [
+        (x, y, min(r, math.hypot(tx - x, ty - y) - 1.0, math.hypot(rx - x, ry - y) - 1.0))
+        for x, y, r, _e, _oid in obstacles
+    ]
+    best: tuple[float, list[float], list[float], list[float], list[float]] | None = None
+    for swing in _SWINGS_MM:
+        # a circle holding the target is shrunk to it here (the rules would shrink its tangent
+        # circle too), so that its tangent circle is still ``swing`` larger
+        wide = [
+            (x, y, c, c + swing if e > r else e, oid)
+            for (x, y, r, e, oid), (_x, _y, c) in zip(obstacles, circles, strict=True)
+        ]
+        av = avoid(
+            rx, ry, tx, ty, wide, zones=zones, virtuals=virtuals, field=field,
+            pass_width=width, hysteresis=0.0,
+        )  # fmt: skip
+        if av.waiting:
+            continue
+        points = [(rx, ry)]
+        if av.side != 0:
+            av = _look_ahead(av, rx, ry, tx, ty, wide, zones, virtuals, field, settings)
+            points.append((av.ttp_x, av.ttp_y))
+            points.extend(
+                route_points(av.ttp_x, av.ttp_y, tx, ty, wide, zones, virtuals, field, width, 12)
+            )
+        else:
+            points.append((tx, ty))
+        xs, ys, s, v = rounded_path(
+            points, circles, settings.improved_lat_accel, settings.improved_decel, v_max
+        )
+        if len(xs) < 2 or not path_is_clear(xs, ys, obstacles, zones, tx, ty, rx, ry):
+            continue
+        cost = profile_time(s, v, measured, settings.improved_accel)
+        if best is None or cost < best[0]:
+            best = (cost, xs, ys, s, v)
+        if av.side == 0:
+            break  # straight: every swing gives the same path
+    if best is None:
+        return None
+    _, xs, ys, s, v = best
+    return TrackedPath(tuple(xs), tuple(ys), tuple(s), tuple(v), goal.x, goal.y, scene)
+
+
+def _follow_path(
+    state: PlannerState,
+    robot: RobotState,
+    goal: Goal,
+    world: WorldState,
+    limits: Limits,
+    settings: PlannerSettings,
+    planned: Mapping[int, tuple[float, float]] | None,
+    tx: float,
+    ty: float,
+    dist: float,
+    obstacles: list[Obstacle],
+    zones: Sequence[PenaltyZone],
+    virtuals: list[Obstacle],
+    field: FieldGeometry,
+    measured: float,
+    last: float,
+    cap_rule: float,
+    bodies: list[Body],
+) -> tuple[PlannerState, Decision] | None:
+    """In a standing scene: follow the planned path (``track.py``), planning it when there is
+    none or it no longer holds; None when the reactive rules must drive."""
+    scene = _standing_scene(robot, world, limits, settings, planned)
+    if scene is None:
+        return None  # something moves: the reactive rules
+    rx, ry, th = robot.x, robot.y, robot.theta
+    path = state.path if isinstance(state, TrackState) else None
+    index = state.index if isinstance(state, TrackState) else 0
+    if path is not None and not (
+        math.hypot(path.goal_x - goal.x, path.goal_y - goal.y) <= _GOAL_MOVED_MM
+        and _same_scene(path.scene, scene)
+    ):
+        path = None
+    hs = None
+    if path is not None:
+        hs = heading_and_speed(path, rx, ry, measured, index, TICK_S)
+    if hs is None:
+        if measured > _PLAN_MAX_SPEED or any(e <= r for _x, _y, r, e, _id in obstacles):
+            return None  # planned from (nearly) rest and outside every circle, else reactive
+        path = _plan_path(
+            rx, ry, measured, tx, ty, goal, obstacles, zones, virtuals, field, settings,
+            cap_rule, scene,
+        )  # fmt: skip
+        if path is None:
+            return None
+        hs = heading_and_speed(path, rx, ry, measured, 0, TICK_S)
+        if hs is None:
+            return None
+    hx, hy, v_prof, left, k, _cross = hs
+    cap_a = settings.improved_final_gain * dist * 1e-3
+    sp_max = min(v_prof, settings.sp_max)
+    if min(left, dist) < _FINAL_MM and dist > 1e-6:
+        # the last stretch: straight at the target, as the reactive rules close in
+        hx = (tx - rx) / dist
+        hy = (ty - ry) / dist
+        lead = dist - _BRAKE_OFFSET_MM - measured * TICK_S * 1e3
+        cap_d = math.sqrt(2.0 * settings.improved_decel * max(lead, 0.0) * 1e-3)
+        sp_max = min(settings.sp_max, cap_d, cap_a)
+    cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
+    prev = last if last > 0.0 else 0.0
+    floor = prev - settings.improved_brake * TICK_S
+    speed = min(max(min(prev + settings.improved_accel * TICK_S, sp_max), floor), cap_x)
+    speed = max(min(speed, cap_rule), 0.0)
+    sp_max = min(sp_max, cap_x, cap_rule)
+    vx = speed * hx
+    vy = speed * hy
+    ct = math.cos(th)
+    st = math.sin(th)
+    command = BodyVelocity(vx * ct + vy * st, vy * ct - vx * st, _angular(goal, th, settings))
+    cycles = state.cycles if prev > 0.0 else 0
+    new_state = TrackState(
+        speed, cycles + 1, state.side, state.blocker_id, goal.x, goal.y, False, path, k
+    )
+    return new_state, Decision(
+        robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, v_prof, math.inf, cap_rule,
+        sp_max, speed, math.atan2(hy, hx), command, False, "path", cap_a, (), False,
+    )  # fmt: skip
+
+
+def _look_ahead(
+    av: Avoidance,
+    rx: float,
+    ry: float,
+    tx: float,
+    ty: float,
+    obstacles: list[Obstacle],
+    zones: Sequence[PenaltyZone],
+    virtuals: list[Obstacle],
+    field: FieldGeometry,
+    settings: PlannerSettings,
+) -> Avoidance:
+    """Of the two sides of the group ``av`` passes, the one whose whole path to the target
+    (``route.route_length``) is shorter."""
+    if av.blocker_id in _VIRTUAL_IDS:
+        return av
+    width = max(settings.pass_width, 2.0 * settings.improved_clearance)
+    other = avoid(
+        rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
+        held_id=av.blocker_id, held_side=-av.side, pass_width=width, hysteresis=math.pi,
+    )  # fmt: skip
+    if other.side != -av.side or other.waiting:
+        return av
+    costs = []
+    for a in (av, other):
+        rest = route_length(a.ttp_x, a.ttp_y, tx, ty, obstacles, zones, virtuals, field, width)
+        costs.append(math.hypot(a.ttp_x - rx, a.ttp_y - ry) + rest)
+    return other if costs[1] < costs[0] else av
 
 
 def swept_obstacles(
@@ -339,8 +599,8 @@ def _brake_now(
                 return True
             continue
         along = dx * ux + dy * uy
-        if along <= 0.0 or along - _TOUCH_MM > reach:
-            continue
+        if along <= 0.0 or along - _TOUCH_MM > reach or dx * dx + dy * dy < r2:
+            continue  # behind, beyond reach, or already inside (the heading guard keeps out)
         across = dx * uy - dy * ux
         if across * across >= r2:
             continue
