@@ -400,6 +400,9 @@ class PlaySettings:
     shot_range_mm: float = rng(6000.0, 500.0, 20000.0)
     # The widest open angle to the goal (rad) below which a pass is preferred to a shot.
     shot_min_angle: float = rng(0.08, 0.0, 1.0)
+    # A shot is taken only when the ball gets to every point of its way this much sooner (s)
+    # than any opponent can (a keeper counts where it can get to, not where it stands).
+    shot_lead_s: float = rng(0.05, -1.0, 2.0)
     # Distance from the robot's centre to its front, where the ball sits at the mouth (mm).
     mouth_mm: float = rng(80.0, 0.0, 200.0)
     # Get the ball: the robot lines up this far behind the ball before going in (mm).

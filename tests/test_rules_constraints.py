@@ -62,15 +62,17 @@ def _c(
 # -- the game state ---------------------------------------------------------------------------
 
 
-def test_kickoff_then_normal_start_then_ball_in_play_after_it_moved_50_mm() -> None:
+def test_kickoff_then_normal_start_then_ball_in_play_after_it_moved_50_mm_plus_the_margin() -> None:
+    # the rule's 50 mm plus rules.margin_mm (50): a noisy ball is never in play early
+    assert RULES.ball_moved_mm + RULES.margin_mm == 100.0
     g = GameTracker("blue", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
     s = g.update(_referee("PREPARE_KICKOFF_YELLOW", 1, 0), _world((0, 0)), "negative", 0)  # type: ignore[arg-type]
     assert s.state == "kickoff_theirs_prepare"
     s = g.update(_referee("NORMAL_START", 2, 10**8), _world((0, 0)), "negative", 10**8)  # type: ignore[arg-type]
     assert s.state == "kickoff_theirs" and not s.ball_in_play
-    s = g.update(_referee("NORMAL_START", 2, 2 * 10**8), _world((30, 0)), "negative", 2 * 10**8)  # type: ignore[arg-type]
+    s = g.update(_referee("NORMAL_START", 2, 2 * 10**8), _world((60, 0)), "negative", 2 * 10**8)  # type: ignore[arg-type]
     assert s.state == "kickoff_theirs"
-    s = g.update(_referee("NORMAL_START", 2, 3 * 10**8), _world((60, 0)), "negative", 3 * 10**8)  # type: ignore[arg-type]
+    s = g.update(_referee("NORMAL_START", 2, 3 * 10**8), _world((101, 0)), "negative", 3 * 10**8)  # type: ignore[arg-type]
     assert s.state == "running" and s.ball_in_play
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import sys
 import time
 import typing
@@ -89,6 +90,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--json", nargs="?", const="-", default=None, metavar="FILE", help="report as JSON"
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="matches played at once, one process each (1); the results do not depend on it",
     )
 
 
@@ -159,6 +166,7 @@ def _config(args: argparse.Namespace, seed: int, color: TeamColor) -> Config:
         f'team.side="{side}"',
         "team.keeper_id=0",
         "recording.enabled=false",
+        "match.auto_placement=false",
     ]
     if args.robots is not None:
         mine.append(f"sim.robots_per_team={args.robots}")
@@ -179,7 +187,10 @@ def play_match(args: argparse.Namespace, seed: int) -> dict[str, Any]:
     """One match; its report (plain data)."""
     cfg = _config(args, seed, OWN)
     core = SimulatorCore(cfg)
-    referee = MatchReferee.for_core(core, cfg.match)
+    # the teams place the ball themselves (our placement skill is part of what is measured);
+    # the baseline cannot, so the simulator places for it
+    placers = frozenset({OWN, OPP}) if args.opponent == "self" else frozenset({OWN})
+    referee = MatchReferee.for_core(core, cfg.match, placers=placers)
     ours = _Team(TickCore(cfg, perf_ns=time.perf_counter_ns), OWN)
     theirs: _Team | None = None
     baseline: Baseline | None = None
@@ -303,6 +314,19 @@ def total(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def _play_all(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """Every seed's match, in seed order; with ``--jobs`` above 1 in worker processes (each
+    match is deterministic in its seed, so the reports are the same either way)."""
+    seeds = range(args.seeds)
+    jobs = min(args.jobs, args.seeds)
+    if jobs == 1:
+        return [play_match(args, seed) for seed in seeds]
+    _config(args, 0, OWN)  # a bad configuration fails here, once
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(jobs) as pool:
+        return pool.starmap(play_match, [(args, seed) for seed in seeds])
+
+
 def _public(run: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in run.items() if not k.startswith("_")}
 
@@ -313,8 +337,11 @@ def run(args: argparse.Namespace) -> int:
             "susano-ai bench match: --minutes must be positive, --seeds at least 1", file=sys.stderr
         )
         return 2
+    if args.jobs < 1:
+        print("susano-ai bench match: --jobs must be at least 1", file=sys.stderr)
+        return 2
     try:
-        runs = [play_match(args, seed) for seed in range(args.seeds)]
+        runs = _play_all(args)
     except ConfigError as exc:
         print(f"susano-ai bench match: {exc}", file=sys.stderr)
         return 2

@@ -210,7 +210,9 @@ def _dist_point_segment(
 class MatchReferee:
     """A match, refereed; see the module's docstring. ``own_color`` / ``own_side``: the
     simulator's own team and the half of SSL-Vision's x axis holding its goal (the other team
-    defends the other goal). ``keepers``: each team's goalkeeper id."""
+    defends the other goal). ``keepers``: each team's goalkeeper id. ``placers``: the teams
+    that place the ball themselves when ``match.auto_placement`` is off (a team that cannot,
+    such as the baseline, has its placements done by the simulator; default both)."""
 
     def __init__(
         self,
@@ -221,8 +223,10 @@ class MatchReferee:
         own_side: Side,
         keepers: dict[TeamColor, int] | None = None,
         epoch_ns: int = 0,
+        placers: frozenset[TeamColor] = frozenset({"blue", "yellow"}),
     ) -> None:
         self.s = settings
+        self.placers = placers
         self.field = field
         self.epoch_ns = epoch_ns
         opp = other_color(own_color)
@@ -277,7 +281,12 @@ class MatchReferee:
 
     @classmethod
     def for_core(
-        cls, core: SimulatorCore, settings: MatchSettings, *, opponent_keeper: int = 0
+        cls,
+        core: SimulatorCore,
+        settings: MatchSettings,
+        *,
+        opponent_keeper: int = 0,
+        placers: frozenset[TeamColor] = frozenset({"blue", "yellow"}),
     ) -> MatchReferee:
         """A referee for ``core``'s world and team settings (epoch from the core)."""
         cfg = core.config
@@ -288,6 +297,7 @@ class MatchReferee:
             own_side=cfg.team.side,
             keepers={core.own_color: cfg.team.keeper_id, core.opp_color: opponent_keeper},
             epoch_ns=core.epoch_ns,
+            placers=placers,
         )
 
     # -- state for readers ---------------------------------------------------------------
@@ -433,7 +443,13 @@ class MatchReferee:
         """A free kick whose ball the simulator puts on the spot at once (no team places)."""
         if r.kind != "free_kick" or r.team is None:
             return r.kind == "force_start"
-        return self.s.auto_placement or not self.teams[r.team].values(0).can_place_ball
+        return not self._places(r.team)
+
+    def _places(self, team: TeamColor) -> bool:
+        """The team places the ball itself (not the simulator)."""
+        if self.s.auto_placement or team not in self.placers:
+            return False
+        return self.teams[team].values(0).can_place_ball
 
     def _next_of(self, r: Restart, core: SimulatorCore) -> str:
         team = (r.team or "").upper()
@@ -641,7 +657,7 @@ class MatchReferee:
                 detail=(("off_mm", round(off, 1)),),
             )
             other = other_color(p.team)
-            if p.attempt == 1 and self.teams[other].values(0).can_place_ball:
+            if p.attempt == 1 and self._places(other):
                 r = Restart("free_kick", other, target)
                 self._start_placement(other, r, 2, t_ns, core, out)
             else:  # the referee places; the original free kick follows

@@ -4,7 +4,9 @@ Pure and deterministic: :class:`GameTracker` is fed the latest referee state (or
 tracked world and the tick's time, and returns a :class:`GameState` in the project's frame and
 from our point of view: "kickoff_theirs_prepare", "free_kick_ours", "placement_theirs", ...
 (``STATES`` lists them). It also decides when the ball is in play after a restart (RULES.md §4-6):
-once it moved ``rules.ball_moved_mm`` (50 mm) from where it lay when the kick was allowed, or
+once it moved ``rules.ball_moved_mm`` (50 mm) plus ``rules.margin_mm`` (so that tracking noise
+never puts it in play early: the referee sees the true ball) from where it lay when the kick was
+allowed, or
 when the rules' time for that restart ran out (kick-off 10 s; free kick 5 s in Division A, 10 s
 in B), whichever comes first; a kick-off or free kick whose ball is in play is "running".
 
@@ -165,7 +167,7 @@ class GameTracker:
             self._spot = (ball.x, ball.y)
         if ball is not None and self._spot is not None:
             moved = math.hypot(ball.x - self._spot[0], ball.y - self._spot[1])
-            if moved >= self._rules.ball_moved_mm:
+            if moved >= self._rules.ball_moved_mm + self._rules.margin_mm:
                 self._in_play = True
                 return
         limit = self._timer_s()

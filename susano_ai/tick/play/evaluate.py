@@ -4,6 +4,8 @@
   is open when no opponent's disc meets the ball's line to it), and its angle seen from the ball.
 - :func:`pass_margin`: for each candidate receiver point, how much sooner (s) the ball gets to
   every point of its line than the quickest opponent does; above 0 nobody reaches it first.
+- :func:`shot_leads`: the same lead for shots at the points of the goal mouth: a keeper that
+  moves counts where it can get to, not only where it stands.
 - :func:`spot_scores`: supporter spots scored by open goal angle and pass safety.
 """
 
@@ -138,6 +140,25 @@ def pass_margin(
     t_opp = np.maximum(d, 0.0) / (robot_speed * 1e3) + 0.1
     lead = t_opp.min(axis=2) - t_ball
     return np.asarray(lead.min(axis=1))
+
+
+def shot_leads(
+    bx: float,
+    by: float,
+    opp: np.ndarray,
+    field: FieldGeometry,
+    ball_speed: float,
+    robot_speed: float,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """The goal line's x, the target y values along the mouth and, for each, the lead (s) a
+    shot at ``ball_speed`` has over the quickest opponent (:func:`pass_margin`), taken as the
+    least over the target and its neighbours so that a small aim error keeps the lead."""
+    gx, ty = goal_targets(field)
+    reach = field.robot_radius + field.ball_radius
+    lead = pass_margin(bx, by, np.full(ty.shape, gx), ty, opp, ball_speed, robot_speed, reach)
+    padded = np.concatenate((lead[:1], lead, lead[-1:]))
+    robust = np.minimum(np.minimum(padded[:-2], padded[1:-1]), padded[2:])
+    return gx, ty, robust
 
 
 def support_grid(field: FieldGeometry, own_half_only: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -23,13 +23,14 @@ from ...world import BallState, RobotState, WorldState
 from ..game import GameState
 from ..record import RobotIntent
 from . import skills
-from .evaluate import best_shot, pass_margin, spot_scores, support_grid
+from .evaluate import best_shot, pass_margin, shot_leads, spot_scores, support_grid
 from .geometry import chip_speed, kick_speed_for, segment_distances, unit
 from .roles import ATTACKER, DEFENDER, KEEPER, SUPPORTER, assign_roles
 from .skills import Act, Ctx
 
 RESTARTS_OURS = ("kickoff_ours", "free_kick_ours", "penalty_ours")
 PREPARES_OURS = ("kickoff_ours_prepare", "penalty_ours_prepare")
+ANNOUNCED_OURS = RESTARTS_OURS + PREPARES_OURS  # what a STOP may announce that we take
 KICKOFF_STATES = (
     "kickoff_ours_prepare",
     "kickoff_ours",
@@ -42,6 +43,7 @@ SPREAD_MM = 1200.0  # supporter spots at least this far apart
 DRIBBLE_KICK = 1.5  # m/s: the soft kick that pushes the ball on (no dribbling over 1 m)
 WAIT_MM = 900.0  # the attacker's distance from the ball while it may not play it
 SCORE_EVERY = 8  # ticks between two scorings of the supporter grid
+SHOT_AVERAGE = 0.9  # a shot's average speed on its way, as a share of its kick speed
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,7 +192,7 @@ class GameLayer:
                 ctx, attacker, (gx, gy), phase, kick=self._s.shot_speed, tolerance=tol,
                 kicker=True,
             )  # fmt: skip
-        elif state in ("stop", "timeout") and game.next_state in (*RESTARTS_OURS, *PREPARES_OURS):
+        elif state in ("stop", "timeout") and game.next_state in ANNOUNCED_OURS:
             # our restart is announced: wait behind the ball, outside the STOP distance (a
             # point inside it would be moved by the rules, and jitter from side to side)
             acts[rid] = self._ready_behind(
@@ -368,10 +370,21 @@ class GameLayer:
         f = world.field
         b = ctx.ball
         opp = _opponents(world)
-        gx, gy, angle = best_shot(b.x, b.y, opp, f)
+        _, _, angle = best_shot(b.x, b.y, opp, f)
+        gx, mouth, lead = shot_leads(b.x, b.y, opp, f, SHOT_AVERAGE * s.shot_speed, s.robot_speed)
+        i = int(np.argmax(lead))
+        gy = float(mouth[i])
         d_goal = math.hypot(gx - b.x, gy - b.y)
-        if d_goal < s.shot_range_mm and angle >= s.shot_min_angle:
-            tol = skills.kick_tolerance(d_goal, d_goal * math.tan(angle / 2.0))
+        if d_goal < s.shot_range_mm and angle >= s.shot_min_angle and lead[i] >= s.shot_lead_s:
+            # the aim may be off by as much as keeps it among the targets with the lead
+            lo, hi = i, i
+            while lo > 0 and lead[lo - 1] >= s.shot_lead_s:
+                lo -= 1
+            while hi < len(mouth) - 1 and lead[hi + 1] >= s.shot_lead_s:
+                hi += 1
+            step = float(mouth[1] - mouth[0])
+            half = min(gy - float(mouth[lo]), float(mouth[hi]) - gy) + step / 2.0
+            tol = skills.kick_tolerance(d_goal, half)
             return Choice("shot", (gx, gy), kick=s.shot_speed, tolerance=tol)
         mates = [
             r for r in robots
@@ -405,9 +418,9 @@ class GameLayer:
         chip = self._chip(ctx, world, aim)
         if chip is not None:
             return Choice("chip", aim, chip=chip, tolerance=0.1)
-        kind = "shot" if d_goal < s.shot_range_mm else "advance"
-        speed = s.shot_speed if kind == "shot" else 3.5
-        return Choice(kind, aim, kick=speed, tolerance=0.1)
+        if d_goal < s.shot_range_mm:  # pressed in range: the best chance there is
+            return Choice("shot", (gx, gy), kick=s.shot_speed, tolerance=0.1)
+        return Choice("advance", aim, kick=3.5, tolerance=0.1)
 
     def _spot_values(self, mates: Sequence[RobotState]) -> np.ndarray | None:
         """The grid's scores of the mates' spots (None when a spot is not on the grid)."""
