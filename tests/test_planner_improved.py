@@ -20,7 +20,7 @@ from susano_ai.datagram import Datagram
 from susano_ai.planner.improved import crash_cap, planned_velocity, swept_obstacles
 from susano_ai.planner.planner import plan
 from susano_ai.planner.route import route_length, route_points
-from susano_ai.planner.track import TrackState, rounded_path
+from susano_ai.planner.track import TrackedPath, TrackState, nearest, rounded_path
 from susano_ai.planner.types import Goal, Limits, PlannerState
 from susano_ai.scenario import find_scenario
 from susano_ai.settings import PlannerSettings
@@ -189,6 +189,54 @@ def test_a_rounded_path_keeps_out_of_the_circles_and_brakes_to_rest(
     for k in range(len(v) - 1):  # never faster than braking at 2.7 m/s^2 allows
         assert v[k] ** 2 <= v[k + 1] ** 2 + 2e-3 * 2.7 * (s[k + 1] - s[k]) + 1e-9
     assert s == sorted(s) and s[-1] >= math.dist(points[0], points[-1]) - 1e-6
+
+
+def _nearest_everywhere(
+    path: TrackedPath, x: float, y: float, start: int
+) -> tuple[int, float, float]:
+    """``nearest`` as it was: every segment of the window, no block skipped."""
+    xs, ys, s = path.xs, path.ys, path.s
+    best, best_d2 = (start, s[start], math.inf), math.inf
+    for k in range(start, min(start + 30, len(xs) - 1)):
+        ax, ay, bx, by = xs[k], ys[k], xs[k + 1] - xs[k], ys[k + 1] - ys[k]
+        l2 = bx * bx + by * by
+        u = 0.0 if l2 < 1e-9 else max(min(((x - ax) * bx + (y - ay) * by) / l2, 1.0), 0.0)
+        d2 = (ax + u * bx - x) ** 2 + (ay + u * by - y) ** 2
+        if d2 < best_d2:
+            length = math.sqrt(l2)
+            cross = (bx * (y - ay) - by * (x - ax)) / length if length > 1e-9 else 0.0
+            best, best_d2 = (k, s[k] + u * length, cross), d2
+    return best
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    oy=st.floats(-250.0, 250.0),
+    ty=st.floats(-1500.0, 1500.0),
+    px=st.floats(-2200.0, 2200.0),
+    py=st.floats(-1500.0, 1500.0),
+    start=st.integers(0, 60),
+)
+def test_nearest_skips_blocks_without_changing_its_answer(
+    oy: float, ty: float, px: float, py: float, start: int
+) -> None:
+    points = [(-2000.0, 0.0), (0.0, oy + 350.0), (1500.0, ty), (2000.0, 0.0)]
+    xs, ys, s, v = rounded_path(points, [(0.0, oy, 290.0)], 2.4, 2.7, 3.0)
+    path = TrackedPath(tuple(xs), tuple(ys), tuple(s), tuple(v), 2000.0, 0.0, ())
+    start = min(start, len(xs) - 2)
+    assert nearest(path, px, py, start) == _nearest_everywhere(path, px, py, start)
+
+
+def test_a_target_inside_a_circle_is_reached_round_it_on_a_path() -> None:
+    res = simulate(
+        find_scenario("target-inside-collision-circle"),
+        IMPROVED,
+        SimParams(seed=0),
+        keep_trace=False,
+    )
+    assert res.reached and res.contacts == 0 and "path" in res.notes
+    assert res.min_gap_mm >= 44.0 - 10.0 - 1.0  # the target's own distance, less 10 mm
+    assert res.ratio <= 1.25, res.ratio
 
 
 def test_the_look_ahead_measures_the_whole_way_round() -> None:

@@ -41,7 +41,7 @@ KEEP = 4  # builds kept in the cache
 
 # The pure core: decoding and tracking, the planner, the rules layer, the tick, the payload.
 # Not here: the game layer (tick/play/: numpy-bound, no gain measured; and mypyc 2.4 fails on
-# plays.py), the planner's improved mode (improved.py, route.py, track.py), the edges, the recorder,
+# plays.py), the edges, the recorder,
 # the commands; nor world.py and field.py: as mypyc classes their float fields are boxed anew on
 # every read from interpreted code, which made the game layer slower (about 5 %) than compiling
 # them made the core faster.
@@ -56,6 +56,11 @@ MODULES = (
     "susano_ai/planner/avoidance.py",
     "susano_ai/planner/steps.py",
     "susano_ai/planner/planner.py",
+    # the improved mode: its TrackState subclasses the compiled PlannerState, which an
+    # interpreted class may not
+    "susano_ai/planner/route.py",
+    "susano_ai/planner/track.py",
+    "susano_ai/planner/improved.py",
     "susano_ai/radio/payload.py",
     "susano_ai/tick/constraints.py",
     "susano_ai/tick/game.py",

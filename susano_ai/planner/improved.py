@@ -106,6 +106,10 @@ _MOVED_MM = 30.0
 _GOAL_MOVED_MM = 20.0
 # The last stretch of a planned path (mm): straight at the target.
 _FINAL_MM = 150.0
+# On the last stretch the path's profile caps the speed until this much (mm) of the path is left.
+_PROFILE_END_MM = 30.0
+# ... when the path's heading and the line to the target differ by more than 10 degrees.
+_BENT_COS = math.cos(math.radians(10.0))
 # A path is planned only below this speed (m/s); on the move the reactive rules drive.
 _PLAN_MAX_SPEED = 0.5
 # The traffic rule: a group of teammates only is passed on this side (-1: the robot keeps right
@@ -156,7 +160,7 @@ def plan_improved(
     zones = zones_to_keep(zones, rx, ry, goal.x, goal.y, field)
     tx, ty = move_target_out(goal.x, goal.y, zones)
     last = state.speed if isfinite(state.speed) else 0.0
-    obstacles, inside, bodies = swept_obstacles(
+    obstacles, inside, bodies, scene = _swept(
         robot, world, limits, settings, tx, ty, max(last, measured, 1.0), planned
     )
     tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
@@ -171,8 +175,8 @@ def plan_improved(
     # 3. avoidance
     virtuals = virtual_obstacles(zones, settings.r_cr, settings.e_cr)
     tracked = _follow_path(
-        state, robot, goal, world, limits, settings, planned, tx, ty, dist, obstacles, zones,
-        virtuals, field, measured, last, cap_rule, bodies,
+        state, robot, goal, scene, settings, tx, ty, dist, obstacles, zones, virtuals, field,
+        measured, last, cap_rule, bodies,
     )  # fmt: skip
     if tracked is not None:
         return tracked
@@ -257,34 +261,6 @@ def plan_improved(
     )  # fmt: skip
 
 
-def _standing_scene(
-    robot: RobotState,
-    world: WorldState,
-    limits: Limits,
-    settings: PlannerSettings,
-    planned: Mapping[int, tuple[float, float]] | None,
-) -> tuple[tuple[int, float, float], ...] | None:
-    """Every other robot as (id, x, y) when all of them stand (and neither the ball nor a rule
-    disc is avoided); None otherwise."""
-    if limits.avoid_ball_mm > 0.0 or limits.keep_out:
-        return None
-    vmin2 = settings.predict_min_speed**2
-    out: list[tuple[int, float, float]] = []
-    for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
-        for o in robots:
-            if offset and o.id == robot.id:
-                continue
-            if not (math.isfinite(o.x) and math.isfinite(o.y)):
-                continue
-            vx, vy = o.vx, o.vy
-            if offset and planned is not None and o.id in planned:
-                vx, vy = planned[o.id]
-            if not vx * vx + vy * vy <= vmin2:  # NaN counts as moving
-                return None
-            out.append((offset + o.id, o.x, o.y))
-    return tuple(out)
-
-
 def _same_scene(
     a: tuple[tuple[int, float, float], ...], b: tuple[tuple[int, float, float], ...]
 ) -> bool:
@@ -364,10 +340,8 @@ def _follow_path(
     state: PlannerState,
     robot: RobotState,
     goal: Goal,
-    world: WorldState,
-    limits: Limits,
+    scene: tuple[tuple[int, float, float], ...] | None,
     settings: PlannerSettings,
-    planned: Mapping[int, tuple[float, float]] | None,
     tx: float,
     ty: float,
     dist: float,
@@ -381,8 +355,8 @@ def _follow_path(
     bodies: list[Body],
 ) -> tuple[PlannerState, Decision] | None:
     """In a standing scene: follow the planned path (``track.py``), planning it when there is
-    none or it no longer holds; None when the reactive rules must drive."""
-    scene = _standing_scene(robot, world, limits, settings, planned)
+    none or it no longer holds; None when the reactive rules must drive. ``scene``: every
+    other robot as (id, x, y) when all of them stand (``_swept``), else None."""
     if scene is None:
         return None  # something moves: the reactive rules
     rx, ry, th = robot.x, robot.y, robot.theta
@@ -413,11 +387,15 @@ def _follow_path(
     sp_max = min(v_prof, settings.sp_max)
     if min(left, dist) < _FINAL_MM and dist > 1e-6:
         # the last stretch: straight at the target, as the reactive rules close in
+        px, py = hx, hy
         hx = (tx - rx) / dist
         hy = (ty - ry) / dist
         lead = dist - _BRAKE_OFFSET_MM - measured * TICK_S * 1e3
         cap_d = math.sqrt(2.0 * settings.improved_decel * max(lead, 0.0) * 1e-3)
         sp_max = min(settings.sp_max, cap_d, cap_a)
+        if left > _PROFILE_END_MM and px * hx + py * hy < _BENT_COS:
+            # the path still bends into the target: its profile brakes the turn too
+            sp_max = min(sp_max, v_prof)
     cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
     prev = last if last > 0.0 else 0.0
     floor = prev - settings.improved_brake * TICK_S
@@ -483,6 +461,24 @@ def swept_obstacles(
     discs as in the paper's mode; and every other robot as a ``Body`` for the crash cap.
 
     ``speed`` (m/s) is this robot's speed toward the target for the time of closest approach."""
+    out, full, bodies, _scene = _swept(robot, world, limits, settings, tx, ty, speed, planned)
+    return out, full, bodies
+
+
+def _swept(
+    robot: RobotState,
+    world: WorldState,
+    limits: Limits,
+    settings: PlannerSettings,
+    tx: float,
+    ty: float,
+    speed: float,
+    planned: Mapping[int, tuple[float, float]] | None,
+) -> tuple[list[Obstacle], list[Obstacle], list[Body], tuple[tuple[int, float, float], ...] | None]:
+    """``swept_obstacles`` and, in the same pass, the standing scene: every other robot as (id,
+    x, y) when all of them stand (slower than ``predict_min_speed``, teammates by their planned
+    velocity; a non-finite velocity counts as moving) and neither the ball nor a rule disc is
+    avoided; None otherwise."""
     rx = robot.x
     ry = robot.y
     clear = settings.improved_clearance
@@ -504,29 +500,44 @@ def swept_obstacles(
     out: list[Obstacle] = []
     full: list[Obstacle] = []
     bodies: list[Body] = []
+    scene: list[tuple[int, float, float]] | None = None
+    if limits.avoid_ball_mm <= 0.0 and not limits.keep_out:
+        scene = []
+    vmin2 = vmin * vmin
+    hypot = math.hypot
+    add = out.append
+    crash_speed = settings.crash_speed
+    me = robot.id
+    teammates = planned if planned else None
     for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
         for o in robots:
             x = o.x
             y = o.y
-            if (offset and o.id == robot.id) or not (isfinite(x) and isfinite(y)):
+            if (offset and o.id == me) or not (isfinite(x) and isfinite(y)):
                 continue
             oid = offset + o.id
-            vx, vy = o.vx, o.vy
-            if offset and planned is not None and o.id in planned:
-                vx, vy = planned[o.id]
+            vx = o.vx
+            vy = o.vy
+            if offset and teammates is not None and o.id in teammates:
+                vx, vy = teammates[o.id]
+            if scene is not None:
+                if vx * vx + vy * vy <= vmin2:  # NaN counts as moving
+                    scene.append((oid, x, y))
+                else:
+                    scene = None
             if not (isfinite(vx) and isfinite(vy)):
                 vx = vy = 0.0
-            v = math.hypot(vx, vy)
-            bodies.append((x, y, vx, vy, 0.0 if offset else settings.crash_speed))
+            v = hypot(vx, vy)
+            bodies.append((x, y, vx, vy, 0.0 if offset else crash_speed))
             r0 = clear + m_v * v
-            d0 = math.hypot(x - rx, y - ry)
+            d0 = hypot(x - rx, y - ry)
             if d0 < r0:  # inside its circle: never closer than now, leave along the tangent
-                out.append((x, y, max(d0 - 1.0, 0.0), max(d0 - 1.0, 0.0), oid))
+                add((x, y, max(d0 - 1.0, 0.0), max(d0 - 1.0, 0.0), oid))
                 full.append((x, y, r0, r0, oid))  # for the heading guard
                 continue
             until = team_horizon if offset else horizon
             if v <= vmin or until <= 0.0:
-                out.append((x, y, r0, r0 + extra, oid))
+                add((x, y, r0, r0 + extra, oid))
                 continue
             # time of closest approach (s) of the two straight lines, within [0, horizon]
             wx = vx - sux
@@ -537,18 +548,18 @@ def swept_obstacles(
                 t = ((rx - x) * wx + (ry - y) * wy) / w2 * 1e-3
                 t = min(max(t, 0.0), until)
             n = min(_MAX_TRACK, math.ceil(v * t * 1e3 / _TRACK_STEP_MM))
-            out.append((x, y, r0, r0 + extra, oid))
+            add((x, y, r0, r0 + extra, oid))
             for k in range(1, n + 1):
                 tk = t * k / n
                 rk = r0 + m_t * tk
                 px = x + vx * tk * 1e3
                 py = y + vy * tk * 1e3
-                dk = math.hypot(px - rx, py - ry)
+                dk = hypot(px - rx, py - ry)
                 if dk < rk:
                     rk = max(dk - 1.0, 0.0)
-                    out.append((px, py, rk, rk, oid))
+                    add((px, py, rk, rk, oid))
                 else:
-                    out.append((px, py, rk, rk + extra, oid))
+                    add((px, py, rk, rk + extra, oid))
     ball = world.ball
     e_extra = settings.e_cr - settings.r_cr
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
@@ -556,7 +567,7 @@ def swept_obstacles(
         out.append((ball.x, ball.y, br, br + e_extra, BALL_ID))
     for k, (x, y, kr) in enumerate(limits.keep_out):
         out.append((x, y, kr, kr + e_extra, KEEP_OUT_ID - k))
-    return out, full, bodies
+    return out, full, bodies, None if scene is None else tuple(scene)
 
 
 def _brake_now(

@@ -7,14 +7,16 @@ deterministic: the path lives in the planner state (``TrackState``).
    drawn on tangent circles ``swing`` larger than the clearance circles.
 2. Corners. Each corner of angle beta is rounded by the arc of radius R = swing / (sec(beta/2)
    - 1): its apex cuts at most ``swing`` into the corner, so the rounded path never comes closer
-   than the clearance circle to the robot it bends round; an arc takes at most half of either
-   leg. The rounded path is checked against every robot's clearance circle and the keep-out
-   rectangles; a path that fails is not used (the reactive rules drive instead).
+   than the clearance circle to the robot it bends round; an arc takes at most half of a leg
+   between two corners and all of the last leg (less 1 mm). The rounded path is checked
+   against every robot's clearance circle and the keep-out rectangles; a path that fails is
+   not used (the reactive rules drive instead).
 3. Profile. On an arc the speed is at most sqrt(a_lat R); from the target (0) back, at most
    sqrt(v^2 + 2 a d) (the braking curve at ``improved_decel``); the command ramps up at
    ``improved_accel`` toward it, read one tick ahead (the command acts a tick late).
 4. Tracking. The heading is the path's direction one tick ahead, turned toward the path by
-   atan(k e / v) for a cross-track error e (k = ``_CROSS_GAIN``).
+   atan(k e / v) for a cross-track error e (k = ``_CROSS_GAIN``). ``nearest`` finds the point
+   of the path nearest the robot, skipping blocks of samples that lie further than the best.
 5. Validity. A path holds while the goal is the same, every robot stands (slower than
    ``predict_min_speed``) within ``_MOVED_MM`` of where it stood when the path was planned, no
    ball or rule disc is avoided, and the robot is within ``_OFF_PATH_MM`` of the path.
@@ -50,6 +52,9 @@ _START_SLACK_MM = 10.0
 _MIN_ALONG = 0.3
 # How far (samples) the nearest point is searched ahead of the last one.
 _SEARCH = 30
+# ``nearest`` skips a block of this many segments when the circle holding them lies further
+# than the nearest point found so far (the result is the same as searching every segment).
+_BLOCK = 5
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +69,29 @@ class TrackedPath:
     goal_x: float
     goal_y: float
     scene: tuple[tuple[int, float, float], ...]
+    # per segment k (samples k -> k + 1): start x, y, vector x, y and its squared length;
+    # per block of ``_BLOCK`` segments from k = _BLOCK j: a circle (x, y, r) holding them.
+    # Computed from the samples (``__post_init__``): ``nearest`` reads them every tick.
+    segs: tuple[tuple[float, float, float, float, float], ...] = ()
+    blocks: tuple[tuple[float, float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        xs, ys = self.xs, self.ys
+        segs = []
+        for k in range(len(xs) - 1):
+            bx = xs[k + 1] - xs[k]
+            by = ys[k + 1] - ys[k]
+            segs.append((xs[k], ys[k], bx, by, bx * bx + by * by))
+        blocks = []
+        for j in range(0, len(segs), _BLOCK):
+            px = xs[j : j + _BLOCK + 1]
+            py = ys[j : j + _BLOCK + 1]
+            cx = 0.5 * (min(px) + max(px))
+            cy = 0.5 * (min(py) + max(py))
+            r2 = max((a - cx) * (a - cx) + (b - cy) * (b - cy) for a, b in zip(px, py, strict=True))
+            blocks.append((cx, cy, math.sqrt(r2) + 1e-6))
+        object.__setattr__(self, "segs", tuple(segs))
+        object.__setattr__(self, "blocks", tuple(blocks))
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,7 +176,9 @@ def rounded_path(
         room = min((math.hypot(kx - ox, ky - oy) - r for ox, oy, r in obstacles), default=1e4)
         room = max(room - _ROOM_MARGIN_MM, 0.0)
         radius = room / max(1.0 / math.cos(0.5 * beta) - 1.0, 1e-9)
-        radius = min(radius, 0.5 * min(legs[i - 1], legs[i]) / tan_h)
+        # an arc takes at most half of a leg between two corners, all of the last one
+        after = legs[i] - 1.0 if i == n - 2 else 0.5 * legs[i]
+        radius = min(radius, min(0.5 * legs[i - 1], after) / tan_h)
         sign = 1.0 if ux * wy - uy * wx > 0.0 else -1.0
         # a circle off the corner's bisector may come nearer the arc than the apex: shrink
         for _ in range(6):
@@ -280,23 +310,32 @@ def path_is_clear(
 
 def nearest(path: TrackedPath, x: float, y: float, start: int) -> tuple[int, float, float]:
     """(segment index k, arc length of the nearest point, signed cross-track error mm; + when
-    the robot is left of the path) on the segments from ``start`` on."""
+    the robot is left of the path) on the segments from ``start`` on (at most ``_SEARCH``)."""
     xs, ys, s = path.xs, path.ys, path.s
+    segs, blocks = path.segs, path.blocks
     last = len(xs) - 1
     best = (start, s[min(start, last)], math.inf)
     best_d2 = math.inf
-    for k in range(max(start, 0), min(start + _SEARCH, last)):
-        ax, ay = xs[k], ys[k]
-        bx, by = xs[k + 1] - ax, ys[k + 1] - ay
-        l2 = bx * bx + by * by
+    best_d = math.inf
+    k = max(start, 0)
+    hi = min(start + _SEARCH, last)
+    while k < hi:
+        if k % _BLOCK == 0 and best_d < math.inf:
+            cx, cy, r = blocks[k // _BLOCK]
+            if math.hypot(x - cx, y - cy) - r > best_d + 1e-6:
+                k += _BLOCK  # every segment of the block is further than the best
+                continue
+        ax, ay, bx, by, l2 = segs[k]
         u = 0.0 if l2 < 1e-9 else max(min(((x - ax) * bx + (y - ay) * by) / l2, 1.0), 0.0)
         px, py = ax + u * bx - x, ay + u * by - y
         d2 = px * px + py * py
         if d2 < best_d2:
             best_d2 = d2
+            best_d = math.sqrt(d2)
             length = math.sqrt(l2)
             cross = (bx * (y - ay) - by * (x - ax)) / length if length > 1e-9 else 0.0
             best = (k, s[k] + u * length, cross)
+        k += 1
     if best_d2 == math.inf:
         k = min(start, last)
         return k, s[k], math.hypot(xs[k] - x, ys[k] - y)
