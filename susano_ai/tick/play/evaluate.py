@@ -41,13 +41,31 @@ def open_mask(
     dx = tx - sx[:, None]  # (S, 1)
     dy = ty[None, :] - sy[:, None]  # (S, T)
     ll = dx * dx + dy * dy + 1e-9
-    ox = opp[:, 0][None, None, :] - sx[:, None, None]  # (S, 1, N)
-    oy = opp[:, 1][None, None, :] - sy[:, None, None]
-    s = np.clip((ox * dx[..., None] + oy * dy[..., None]) / ll[..., None], 0.0, 1.0)
-    ex = ox - s * dx[..., None]
-    ey = oy - s * dy[..., None]
-    d2 = ex * ex + ey * ey  # (S, T, N)
-    return np.asarray(np.all(d2 > clear * clear, axis=2))
+    return _open(sx[:, None], sy[:, None], dx, dy, ll, opp, clear)
+
+
+def _open(
+    sx2: np.ndarray,
+    sy2: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    ll: np.ndarray,
+    opp: np.ndarray,
+    clear: float,
+) -> np.ndarray:
+    """:func:`open_mask` from the lines' parts, shaped (S, 1), (S, 1), (S, 1), (S, T), (S, T).
+    The opponents are the first axis (N, S, T): the least over them is then a few elementwise
+    minima, not a reduction of every row. A line is open when its least squared distance is
+    above ``clear``'s square (NaN: closed, as before). The clip of the projection to [0, 1] is a
+    maximum and a minimum: they differ from ``np.clip`` only in the sign of a zero, which no
+    square below sees."""
+    ox = opp[:, 0, None, None] - sx2  # (N, S, 1)
+    oy = opp[:, 1, None, None] - sy2
+    s = np.minimum(np.maximum((ox * dx + oy * dy) / ll, 0.0), 1.0)
+    ex = ox - s * dx
+    ey = oy - s * dy
+    d2 = ex * ex + ey * ey  # (N, S, T)
+    return np.asarray(d2.min(axis=0) > clear * clear)
 
 
 def widest_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,22 +117,37 @@ def best_shot(
     seen from the ball, from every opponent ahead of the ball (a keeper has the most to move)."""
     gx, ty = goal_targets(field)
     clear = field.robot_radius + field.ball_radius + OPEN_MARGIN_MM
-    sx, sy = np.array([bx]), np.array([by])
-    start, length = widest_runs(open_mask(sx, sy, gx, ty, opp, clear))
-    angle, mid = _run_angles(sx, sy, gx, ty, start, length)
-    n = int(length[0])
-    if n == 0:
-        return gx, float(mid[0]), 0.0
-    run = ty[int(start[0]) : int(start[0]) + n]
+    if opp.shape[0] == 0:
+        row = [True] * ty.shape[0]
+    else:
+        dx = np.array([[gx - bx]])
+        dy = (ty - by)[None, :]
+        ll = dx * dx + dy * dy + 1e-9
+        row = _open(np.array([[bx]]), np.array([[by]]), dx, dy, ll, opp, clear)[0].tolist()
+    # widest_runs of the one row: the first longest run of open targets
+    n, end, run = 0, 0, 0
+    for t, ok in enumerate(row):
+        run = run + 1 if ok else 0
+        if run > n:
+            n, end = run, t
+    start = end - n + 1
+    if n == 0:  # _run_angles' middle: ty[start] is ty[1], ty[start + n - 1] is ty[0]
+        return gx, float((ty[1] + ty[0]) / 2.0), 0.0
+    lo, hi = ty[start : start + 1], ty[end : end + 1]
+    mid = float((lo[0] + hi[0]) / 2.0)
     ahead = opp[opp[:, 0] > bx - 100.0] if opp.shape[0] else opp
+    # _run_angles' angle: its step is hypot(gx - bx, 0) = |gx - bx|, at least 1 mm
+    a = np.arctan2(np.concatenate((lo, hi)) - by, np.array([gx - bx, gx - bx]))
+    angle = float(abs(a[1] - a[0]) + (ty[1] - ty[0]) / max(abs(gx - bx), 1.0))
     if ahead.shape[0] == 0:
-        return gx, float(mid[0]), float(angle[0])
-    a_t = np.arctan2(run - by, gx - bx)
+        return gx, mid, angle
+    run_y = ty[start : start + n]
+    a_t = np.arctan2(run_y - by, gx - bx)
     d_o = np.maximum(np.hypot(ahead[:, 0] - bx, ahead[:, 1] - by), clear)
     a_o = np.arctan2(ahead[:, 1] - by, ahead[:, 0] - bx)
     r_o = np.arcsin(np.minimum(clear / d_o, 1.0))
-    margin = (np.abs(a_t[:, None] - a_o[None, :]) - r_o[None, :]).min(axis=1)
-    return gx, float(run[int(np.argmax(margin))]), float(angle[0])
+    margin = (np.abs(a_t - a_o[:, None]) - r_o[:, None]).min(axis=0)  # (M, n) -> (n,)
+    return gx, float(run_y[int(np.argmax(margin))]), angle
 
 
 def pass_margin(
@@ -132,14 +165,17 @@ def pass_margin(
     it) at the points of the line ball -> receiver. inf without opponents."""
     if opp.shape[0] == 0:
         return np.full(px.shape, np.inf)
-    f = LINE_SHARES
-    lx = bx + (px[:, None] - bx) * f[None, :]  # (C, L)
-    ly = by + (py[:, None] - by) * f[None, :]
+    f = LINE_SHARES[:, None]
+    lx = bx + (px - bx) * f  # (L, C): the reductions run over the first axes, elementwise
+    ly = by + (py - by) * f
     t_ball = np.hypot(lx - bx, ly - by) / (ball_speed * 1e3)
-    d = np.hypot(lx[..., None] - opp[:, 0], ly[..., None] - opp[:, 1]) - reach_mm  # (C, L, N)
+    # the quickest opponent is the nearest: the time from the distance is monotone (each
+    # rounded step of it is), so its least over the opponents is the time of the least distance
+    ox = opp[:, 0, None, None]
+    oy = opp[:, 1, None, None]
+    d = np.hypot(lx - ox, ly - oy).min(axis=0) - reach_mm  # (N, L, C) -> (L, C)
     t_opp = np.maximum(d, 0.0) / (robot_speed * 1e3) + 0.1
-    lead = t_opp.min(axis=2) - t_ball
-    return np.asarray(lead.min(axis=1))
+    return np.asarray((t_opp - t_ball).min(axis=0))
 
 
 def shot_leads(
@@ -161,14 +197,70 @@ def shot_leads(
     return gx, ty, robust
 
 
-def support_grid(field: FieldGeometry, own_half_only: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate supporter spots: a grid over the field (own half only for a kick-off)."""
+def support_axes(field: FieldGeometry, own_half_only: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The x and the y values of the supporter grid (:func:`support_grid`)."""
     hl, hw = field.half_length, field.half_width
     x_hi = -700.0 if own_half_only else hl - field.penalty_depth - 500.0
     xs = np.arange(-hl + field.penalty_depth + 800.0, x_hi + 1.0, 700.0)
     ys = np.arange(-hw + 500.0, hw - 499.0, 700.0)
+    return xs, ys
+
+
+def support_grid(field: FieldGeometry, own_half_only: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate supporter spots: a grid over the field (own half only for a kick-off); point
+    ``i`` is at ``xs[i // len(ys)], ys[i % len(ys)]`` of :func:`support_axes`."""
+    xs, ys = support_axes(field, own_half_only)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     return gx.ravel(), gy.ravel()
+
+
+class SpotScorer:
+    """:func:`spot_scores` of fixed spots (a share of the supporter grid), bit for bit: what
+    depends on the spots and the field only is computed once, in the same operations."""
+
+    __slots__ = ("_geom", "_goal", "_gxs", "_rows", "_step", "_ty", "field", "px", "py")
+
+    def __init__(self, px: np.ndarray, py: np.ndarray, field: FieldGeometry) -> None:
+        gx, ty = goal_targets(field)
+        px = np.ascontiguousarray(px, dtype=float)
+        py = np.ascontiguousarray(py, dtype=float)
+        self.px, self.py, self.field, self._ty = px, py, field, ty
+        dx = gx - px[:, None]
+        dy = ty[None, :] - py[:, None]
+        ll = dx * dx + dy * dy + 1e-9
+        self._geom = (px[:, None], py[:, None], dx, dy, ll)
+        self._gxs = gx - px
+        self._step = (ty[1] - ty[0]) / np.maximum(np.hypot(gx - px, 0.0), 1.0)
+        self._goal = 0.6 * (np.hypot(field.half_length - px, py) / field.length)
+        self._rows = np.arange(px.shape[0])
+
+    def scores(self, bx: float, by: float, opp: np.ndarray, robot_speed: float) -> np.ndarray:
+        """``spot_scores(px, py, bx, by, opp, field, robot_speed)``."""
+        f = self.field
+        px, py, ty = self.px, self.py, self._ty
+        clear = f.robot_radius + f.ball_radius + OPEN_MARGIN_MM
+        if opp.shape[0] == 0:
+            mask = np.ones((px.shape[0], ty.shape[0]), dtype=bool)
+        else:
+            mask = _open(*self._geom, opp, clear)
+        # widest_runs: start and length of each row's first longest run (always within ty)
+        c = np.cumsum(mask, axis=1)
+        run = c - np.maximum.accumulate(np.where(mask, 0, c), axis=1)
+        end = np.argmax(run, axis=1)
+        length = run[self._rows, end]
+        # _run_angles: lo = ty[start], hi = ty[start + length - 1], that is ty[end] (no point
+        # open: start 1, length 0, end 0); the clips there never change an index
+        lo = ty[end - length + 1]
+        hi = ty[end]
+        a_lo = np.arctan2(lo - py, self._gxs)
+        a_hi = np.arctan2(hi - py, self._gxs)
+        angle = np.where(length > 0, np.abs(a_hi - a_lo) + self._step, 0.0)
+        reach = f.robot_radius + f.ball_radius
+        margin = pass_margin(bx, by, px, py, opp, 2.5, robot_speed, reach)
+        # np.clip as a maximum and a minimum: the margin is never -0.0 (at least 0.1 - t_ball)
+        safe = np.minimum(np.maximum(margin, -0.5), 0.5)
+        fair = np.abs(np.hypot(px - bx, py - by) - 2500.0) / -2500.0
+        return np.asarray(3.0 * angle + safe - self._goal + 0.3 * fair)
 
 
 def spot_scores(
@@ -182,12 +274,4 @@ def spot_scores(
 ) -> np.ndarray:
     """Score of each supporter spot (higher is better): its open goal angle, whether a pass
     from the ball gets there first, closeness to the goal, a fair distance from the ball."""
-    angle, _ = shot_angles(px, py, opp, field)
-    margin = pass_margin(
-        bx, by, px, py, opp, 2.5, robot_speed, field.robot_radius + field.ball_radius
-    )
-    safe = np.clip(margin, -0.5, 0.5)
-    to_goal = np.hypot(field.half_length - px, py) / field.length
-    d_ball = np.hypot(px - bx, py - by)
-    fair = -np.abs(d_ball - 2500.0) / 2500.0
-    return np.asarray(3.0 * angle + 1.0 * safe - 0.6 * to_goal + 0.3 * fair)
+    return SpotScorer(px, py, field).scores(bx, by, opp, robot_speed)

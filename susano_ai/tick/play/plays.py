@@ -23,7 +23,15 @@ from ...world import BallState, RobotState, WorldState
 from ..game import GameState
 from ..record import RobotIntent
 from . import skills
-from .evaluate import best_shot, pass_margin, shot_leads, spot_scores, support_grid
+from .evaluate import (
+    SpotScorer,
+    best_shot,
+    pass_margin,
+    shot_leads,
+    spot_scores,
+    support_axes,
+    support_grid,
+)
 from .geometry import chip_speed, kick_speed_for, segment_distances, unit
 from .roles import ATTACKER, DEFENDER, KEEPER, SUPPORTER, assign_roles
 from .skills import Act, Ctx
@@ -61,13 +69,21 @@ class Choice:
 
 @dataclass(slots=True)
 class _Grid:
-    """The supporter spots' grid (own half only or not), its points' indices and scores."""
+    """The supporter spots' grid (own half only or not), its points' indices and scores; the
+    grid's axes (point ``i`` at ``xs[i // len(ys)], ys[i % len(ys)]``), which points are
+    ``SPREAD_MM`` apart (``apart[i, j]``; ``close[i]``: those that are not) and the scorers
+    of its shares (key -1: all of it)."""
 
     own_half: bool
     px: np.ndarray
     py: np.ndarray
     index: dict[tuple[float, float], int]
     scores: np.ndarray | None
+    xs: list[float]
+    ys: list[float]
+    apart: np.ndarray
+    close: list[list[int]]
+    scorers: dict[int, SpotScorer]
 
 
 class GameLayer:
@@ -299,51 +315,102 @@ class GameLayer:
         grid = self._grid
         if grid is None or grid.own_half != own_half:
             px, py = support_grid(f, own_half)
+            xs, ys = support_axes(f, own_half)
             index = {(float(x), float(y)): i for i, (x, y) in enumerate(zip(px, py, strict=True))}
-            grid = _Grid(own_half, px, py, index, None)
+            apart = np.hypot(px[None, :] - px[:, None], py[None, :] - py[:, None]) >= SPREAD_MM
+            close = [np.flatnonzero(~row).tolist() for row in apart]
+            grid = _Grid(own_half, px, py, index, None, xs.tolist(), ys.tolist(), apart, close, {})
         px, py = grid.px, grid.py
         # the grid is scored a share at a time, every point once in SCORE_EVERY ticks (the
         # scores change slowly; the cost is spread evenly), the spots chosen every tick
         opp = _opponents(world)
         speed = self._s.robot_speed
+        k = -1 if grid.scores is None else self._ticks % SCORE_EVERY
+        scorer = grid.scorers.get(k)
+        if scorer is None or (scorer.field is not f and scorer.field != f):
+            share = slice(None) if k < 0 else slice(k, None, SCORE_EVERY)
+            scorer = grid.scorers[k] = SpotScorer(px[share], py[share], f)
         if grid.scores is None:
-            grid.scores = spot_scores(px, py, b.x, b.y, opp, f, speed)
+            grid.scores = scorer.scores(b.x, b.y, opp, speed)
         else:
-            k = self._ticks % SCORE_EVERY
-            grid.scores[k::SCORE_EVERY] = spot_scores(
-                px[k::SCORE_EVERY], py[k::SCORE_EVERY], b.x, b.y, opp, f, speed
-            )
+            grid.scores[k::SCORE_EVERY] = scorer.scores(b.x, b.y, opp, speed)
         self._grid = grid
-        score = grid.scores - np.where(np.hypot(px - b.x, py - b.y) < 900.0, 10.0, 0.0)
+        # less 10 within 900 mm of the ball: only the points within 900 mm in x and in y can
+        # be; their hypot is taken when the square of the distance is not clear of 900 mm's.
+        # The scores are changed as a list (the same float operations, element by element).
+        values = grid.scores.tolist()
+        ny = len(grid.ys)
+        cols = [j for j, y in enumerate(grid.ys) if abs(y - b.y) < 901.0]
+        for ix, x in enumerate(grid.xs):
+            if abs(x - b.x) < 901.0:
+                for j in cols:
+                    at = ix * ny + j
+                    dx = float(px[at]) - b.x
+                    dy = float(py[at]) - b.y
+                    d2 = dx * dx + dy * dy
+                    if d2 < 809_000.0 or (d2 < 811_000.0 and float(np.hypot(dx, dy)) < 900.0):
+                        values[at] -= 10.0
         held = {r.id: self._spots[r.id] for r in supporters if r.id in self._spots}
         held_at = {rid: grid.index.get(spot) for rid, spot in held.items()}
         for i in held_at.values():
             if i is not None:
-                score[i] += self._s.spot_hysteresis
+                values[i] += self._s.spot_hysteresis
+        score = np.array(values)
         # the spots held last tick stay while they still score near the best (and apart),
         # then the best free ones, each ruling out the grid points within SPREAD_MM
-        free = np.ones(px.shape, dtype=bool)
         picked: list[int] = []
         top = float(score.max()) if score.size else 0.0
-        for rid in sorted(held_at):
-            i = held_at[rid]
-            if i is None or not free[i] or float(score[i]) < top - 3.0 * self._s.spot_hysteresis:
-                continue
-            picked.append(i)
-            free &= np.hypot(px - px[i], py - py[i]) >= SPREAD_MM
-        while len(picked) < len(supporters) and bool(free.any()):
-            i = int(np.argmax(np.where(free, score, -np.inf)))
-            picked.append(i)
-            free &= np.hypot(px - px[i], py - py[i]) >= SPREAD_MM
+        hysteresis = 3.0 * self._s.spot_hysteresis
+        need = len(supporters)
+        if score.size and math.isfinite(float(score.sum())):
+            # as below, in plain Python: with finite scores (a finite sum) the argmax over the
+            # free points is the first free point in the order of falling score (ties: the
+            # lower index)
+            free_l = [True] * len(values)
+            n_free = len(values)
+            for rid in sorted(held_at):
+                i = held_at[rid]
+                if i is None or not free_l[i] or values[i] < top - hysteresis:
+                    continue
+                picked.append(i)
+                for j in grid.close[i]:
+                    if free_l[j]:
+                        free_l[j] = False
+                        n_free -= 1
+            if len(picked) < need and n_free > 0:
+                for i in np.argsort(-score, kind="stable").tolist():
+                    if not free_l[i]:
+                        continue
+                    picked.append(i)
+                    for j in grid.close[i]:
+                        if free_l[j]:
+                            free_l[j] = False
+                            n_free -= 1
+                    if len(picked) >= need or n_free == 0:
+                        break
+        else:
+            free = np.ones(px.shape, dtype=bool)
+            for rid in sorted(held_at):
+                i = held_at[rid]
+                if i is None or not free[i] or float(score[i]) < top - hysteresis:
+                    continue
+                picked.append(i)
+                free &= grid.apart[i]
+            while len(picked) < need and bool(free.any()):
+                i = int(np.argmax(np.where(free, score, -np.inf)))
+                picked.append(i)
+                free &= grid.apart[i]
         chosen = [(float(px[i]), float(py[i])) for i in picked]
         while len(chosen) < len(supporters):
             chosen.append((-f.half_length / 2.0, 0.0))
         # robots to spots: nearest pairs first, a robot's own spot counts 500 mm nearer
         pairs = []
         for r in supporters:
-            for j, (x, y) in enumerate(chosen):
-                d = math.hypot(r.x - x, r.y - y) - (500.0 if held.get(r.id) == (x, y) else 0.0)
-                pairs.append((d, r.id, j))
+            rid, rx, ry, own = r.id, r.x, r.y, held.get(r.id)
+            pairs += [
+                (math.hypot(rx - x, ry - y) - (500.0 if own == (x, y) else 0.0), rid, j)
+                for j, (x, y) in enumerate(chosen)
+            ]
         pairs.sort()
         out: dict[int, tuple[float, float]] = {}
         taken: set[int] = set()
