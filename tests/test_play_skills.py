@@ -182,6 +182,40 @@ def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> Non
     assert "carry" in phases and "release" in phases and phases[-1] == "leave"
 
 
+def test_a_ball_against_the_wall_outside_the_field_is_pulled_back_and_placed() -> None:
+    from susano_ai.referee import encode_referee
+
+    # the ball lies against the boundary wall beyond the touch line: nobody can get behind it
+    cfg = config()
+    wall_y = cfg.geometry.half_width + cfg.geometry.boundary_width
+    ball_y = -(wall_y - 22.0)
+    loop = Loop(
+        SimSetup(own=(RobotStart(1, 2000.0, -2500.0, 0.0),), ball=(3000.0, ball_y)),
+        "referee.enabled=true",
+    )
+    target = (2500.0, -3500.0)
+
+    def referee(lp: Loop) -> bytes:
+        return encode_referee(
+            "BALL_PLACEMENT_BLUE",
+            command_counter=1,
+            packet_timestamp_us=lp.t // 1000,
+            command_timestamp_us=0,
+            designated_position=target,
+        )
+
+    def placed(lp: Loop) -> bool:
+        b = lp.sim.ball_state()
+        x, y, _ = lp.robot(1)
+        assert b is not None
+        near = math.hypot(b.x - target[0], b.y - target[1]) < 150.0
+        return near and math.hypot(b.vx, b.vy) < 0.05 and math.hypot(x - b.x, y - b.y) > 590.0
+
+    assert loop.run(15.0, placed, referee=referee), "the ball by the wall was not placed in 15 s"
+    names = [n for o in loop.outputs for n in o.constraints.get(1, ())]
+    assert "placer" in names
+
+
 def test_with_the_goal_closed_the_attacker_passes_and_a_mate_receives() -> None:
     # opponents shoulder to shoulder across the goal mouth: no open shot, no chip over them
     wall = tuple(OpponentStart(i, 5600.0, -720.0 + 180.0 * i, math.pi) for i in range(9))

@@ -15,8 +15,8 @@ from susano_ai.tick.constraints import (
     Constraints,
     constraints_for,
     excess_ranks,
-    field_box,
     legal_goal,
+    robot_box,
     violated,
 )
 from susano_ai.tick.game import STATES, GameState, GameTracker
@@ -218,7 +218,7 @@ def test_a_moved_goal_satisfies_every_active_constraint(
         return
     if out is None:
         return  # no legal point: the tick stops the robot
-    assert violated(*out, c, field_box(FIELD, c.field_inset)) == [], (state, out)
+    assert violated(*out, c, robot_box(c, FIELD)) == [], (state, out)
 
 
 def test_kicker_and_dribbler_only_where_the_ball_may_be_handled() -> None:

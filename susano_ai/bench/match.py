@@ -229,7 +229,7 @@ def play_match(args: argparse.Namespace, seed: int) -> dict[str, Any]:
             core.handle_robot_control(OPP, robot_control(other.commands, cfg.radio))
         elif baseline is not None:
             taker = referee.restart.team if referee.restart is not None else None
-            baseline.drive(core, referee.command, referee.ball_in_play, taker)
+            baseline.drive(core, referee.command, referee.ball_in_play, taker, referee.designated)
     wall = time.perf_counter() - t_wall
     return _report(seed, referee, stats, tick_ns, core.t_ns, wall)
 

@@ -6,7 +6,8 @@ referee's command (no tracking, no planner) and drives its robots through the si
 protocol (``SimulatorCore.handle_robot_control``: kinematic robots, global velocities), so it
 plays by the same physics and referee as the team under test. Within the rules only where it is
 cheap: in STOP, placements, timeouts and the other team's restarts it keeps 800 mm from the ball
-under 1.2 m/s; at its own restarts one robot takes the kick; field robots keep out of both
+under 1.2 m/s (in the other team's placement, from the whole way from the ball to the designated
+position); at its own restarts one robot takes the kick; field robots keep out of both
 defense areas. Frame: SSL-Vision's (mm, m/s).
 """
 
@@ -86,8 +87,10 @@ class Baseline:
         command: str,
         ball_in_play: bool,
         taker: TeamColor | None = None,
+        designated: tuple[float, float] | None = None,
     ) -> list[Move]:
-        """One velocity command per robot of the team for this instant."""
+        """One velocity command per robot of the team for this instant (``designated``: the
+        ball placement's target, SSL-Vision frame)."""
         robots = [p for p in core.poses() if p.color == self.color]
         ball = core.ball()
         sit = situation(command, self.color, ball_in_play, taker)
@@ -98,7 +101,8 @@ class Baseline:
         playing = sit.mode == "play"
         out = [self._keeper(p, bx, by, playing) for p in robots if p.id == self.keeper_id]
         if sit.mode == "keep_away":
-            out += [self._keep_away(p, bx, by, i, len(field)) for i, p in enumerate(field)]
+            to = designated if command.startswith("BALL_PLACEMENT") else None
+            out += [self._keep_away(p, bx, by, i, len(field), to) for i, p in enumerate(field)]
         elif sit.mode == "kickoff_prepare":
             kicker = _nearest(field, bx, by) if sit.ours else None
             for i, p in enumerate(field):
@@ -116,10 +120,11 @@ class Baseline:
         command: str,
         ball_in_play: bool,
         taker: TeamColor | None = None,
+        designated: tuple[float, float] | None = None,
     ) -> bytes:
         """Send this instant's moves to the core; returns the RobotControlResponse."""
         self.commands += 1
-        data = encode_robot_control(self.moves(core, command, ball_in_play, taker))
+        data = encode_robot_control(self.moves(core, command, ball_in_play, taker, designated))
         return core.handle_robot_control(self.color, data)
 
     # -- behaviours --------------------------------------------------------------------------
@@ -134,7 +139,20 @@ class Baseline:
         near = playing and math.hypot(bx - p.x, by - p.y) < 400.0
         return self._go(p, x, y, heading, MAX_SPEED if playing else SLOW_SPEED, kick=near)
 
-    def _keep_away(self, p: Pose, bx: float, by: float, i: int, n: int) -> Move:
+    def _keep_away(
+        self,
+        p: Pose,
+        bx: float,
+        by: float,
+        i: int,
+        n: int,
+        to: tuple[float, float] | None = None,
+    ) -> Move:
+        if to is not None:  # away from the nearest point of the way ball -> target
+            sx, sy = to[0] - bx, to[1] - by
+            ll = sx * sx + sy * sy
+            f = 0.0 if ll < 1e-9 else max(0.0, min(1.0, ((p.x - bx) * sx + (p.y - by) * sy) / ll))
+            bx, by = bx + f * sx, by + f * sy
         dx, dy = p.x - bx, p.y - by
         d = math.hypot(dx, dy)
         if d >= KEEP_AWAY_MM:

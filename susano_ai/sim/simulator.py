@@ -338,7 +338,7 @@ class Simulator:
         if self.opponent is not None and t >= self._next_opponent_ns:
             self._next_opponent_ns = t + self._opponent_period_ns
             taker = ref.restart.team if ref.restart is not None else None
-            self.opponent.drive(self.core, ref.command, ref.ball_in_play, taker)
+            self.opponent.drive(self.core, ref.command, ref.ball_in_play, taker, ref.designated)
 
     # -- inputs ----------------------------------------------------------------------------
 

@@ -24,6 +24,7 @@ from ..settings import RulesSettings
 from .game import GameState
 
 EPS = 1.0  # a projected point lands this far inside the legal side of a boundary (mm)
+WALL_MM = 20.0  # the air our ball placer keeps from the field's walls
 INF = math.inf
 
 # The rules' own distances (RULES.md): mm from the robot's nearest side.
@@ -101,6 +102,7 @@ class Constraints:
     opponent_area_mm: float = 0.0  # centre distance the planner keeps from the opponent area
     goal_override: tuple[float, float] | None = None  # where the rules send it (leaving the field)
     field_inset: float | None = None  # how far inside the field lines the centre stays (None: r)
+    on_surface: bool = False  # may use the boundary as well (our placer): surface_box
     may_touch_ball: bool = True  # False: the kicker and the dribbler are disarmed
     escape_margin: float = 0.0  # a robot deeper than this inside a keep-out shape leaves it first
 
@@ -151,6 +153,7 @@ def constraints_for(
     if state.startswith("kickoff") and not game.ball_in_play:
         _kickoff(state, kicker, ball, field, rules, names, out, keep_in)
     inset = None
+    surface = False
     if state.startswith("penalty"):
         _penalty(game, keeper, kicker, ball, field, rules, names, out, keep_in)
         if any(k.name == "keeper_on_goal_line" for k in keep_in):
@@ -162,6 +165,9 @@ def constraints_for(
         else:
             may_enter = True
             names.append("placer")
+            # the ball may lie outside the field lines, by the wall: the placer may use the
+            # boundary too (surface_box)
+            surface = True
     if not may_enter:
         a = field.own_penalty_area()
         g = rr + m
@@ -190,6 +196,7 @@ def constraints_for(
         may_enter_own_area=may_enter,
         opponent_area_mm=opp_mm,
         field_inset=inset,
+        on_surface=surface,
         escape_margin=m,
         may_touch_ball=touch,
     )
@@ -328,6 +335,23 @@ def field_box(field: FieldGeometry, inset: float | None = None) -> Box:
     return box
 
 
+def robot_box(c: Constraints, field: FieldGeometry) -> Box | None:
+    """Where the robot's centre may be under ``c``: the field box (:func:`field_box`), the
+    whole surface for our placer (:func:`surface_box`), anywhere (None) when the rules send it
+    off the field."""
+    if c.goal_override is not None:
+        return None
+    return surface_box(field) if c.on_surface else field_box(field, c.field_inset)
+
+
+def surface_box(field: FieldGeometry) -> Box:
+    """Where our ball placer's centre may be: the whole field surface, boundary included, its
+    side ``WALL_MM`` from the walls (a ball lying against a wall is still fetched)."""
+    g = field.outer_area()
+    r = field.robot_radius + WALL_MM
+    return Box("field", g.x_min + r, g.x_max - r, g.y_min + r, g.y_max - r)
+
+
 # The last field box, with the field (identity: frozen) and inset it was built for: every robot of a
 # tick asks for the same one.
 _field_box_memo: list[tuple[FieldGeometry, float | None, Box]] = []
@@ -356,7 +380,7 @@ def legal_goal(
     """Where the robot should go: ``goal`` if it breaks nothing, else the nearest point that
     breaks nothing; when the robot stands inside a keep-out shape, the nearest point that gets
     it out (the shortest way). None when no point satisfies every constraint."""
-    fbox = None if c.goal_override is not None else field_box(field, c.field_inset)
+    fbox = robot_box(c, field)
     if c.goal_override is not None:
         goal = c.goal_override
     rx, ry = robot

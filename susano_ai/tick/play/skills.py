@@ -15,6 +15,7 @@ from ...field import FieldGeometry
 from ...planner.types import Goal
 from ...settings import PlaySettings
 from ...world import BallState, RobotState
+from ..constraints import surface_box
 from .geometry import intercept, unit, wrap
 
 BALL_MOVING = 0.3  # m/s: slower than this the ball counts as lying
@@ -255,11 +256,19 @@ def mark(ctx: Ctx, robot: RobotState, opp: RobotState) -> Act:
     return Act(Goal(x, y, theta), "mark", "cover", (opp.x, opp.y))
 
 
-def place(ctx: Ctx, robot: RobotState, spot: tuple[float, float], phase: str, ticks: int) -> Act:
-    """Our ball placement: ``fetch`` the ball (from the side away from ``spot``, dribbler on),
-    ``carry`` it with the dribbler until it lies within ``play.placement_tolerance_mm`` of
-    ``spot``, ``release`` (dribbler off, still) for a few ticks, then ``leave`` straight back to
-    ``play.placement_leave_mm`` from the ball."""
+def place(
+    ctx: Ctx,
+    robot: RobotState,
+    spot: tuple[float, float],
+    phase: str,
+    ticks: int,
+) -> Act:
+    """Our ball placement: ``fetch`` the ball (dribbler on) from the side away from ``spot``,
+    or from the spot's side when the robot cannot get behind it (the ball by a wall; the placer
+    may use the boundary: :func:`~susano_ai.tick.constraints.surface_box`), ``carry`` it with
+    the dribbler until it lies within ``play.placement_tolerance_mm`` of ``spot`` (pushed
+    ahead, or pulled back without turning), ``release`` (dribbler off, still) for a few
+    ticks, then ``leave`` straight back to ``play.placement_leave_mm`` from the ball."""
     s = ctx.settings
     b = ctx.ball
     off = math.hypot(b.x - spot[0], b.y - spot[1])
@@ -276,13 +285,18 @@ def place(ctx: Ctx, robot: RobotState, spot: tuple[float, float], phase: str, ti
     if phase == "carry" and holds_ball(ctx, robot, 45.0):
         ux, uy = math.cos(robot.theta), math.sin(robot.theta)
         x, y = spot[0] - ux * ctx.mouth, spot[1] - uy * ctx.mouth
-        theta = math.atan2(spot[1] - robot.y, spot[0] - robot.x) if off > 300.0 else robot.theta
+        # pushing ahead: turn toward the spot while far; pulling back: never turn
+        ahead = ux * (spot[0] - robot.x) + uy * (spot[1] - robot.y) > 0.0
+        theta = robot.theta
+        if ahead and off > 300.0:
+            theta = math.atan2(spot[1] - robot.y, spot[0] - robot.x)
         return Act(Goal(x, y, theta, True, True, dribbler=1.0), "place", "carry", spot)
-    if off < 1.0:
-        aim = (b.x + 1000.0, b.y)
-    else:
-        dx, dy = unit(spot[0] - b.x, spot[1] - b.y)
-        aim = (b.x + dx * 1000.0, b.y + dy * 1000.0)
+    dx, dy = unit(spot[0] - b.x, spot[1] - b.y) if off >= 1.0 else (1.0, 0.0)
+    bx_, by_ = b.x - dx * (s.behind_mm + 60.0), b.y - dy * (s.behind_mm + 60.0)
+    box = surface_box(ctx.field)
+    if not (box.x_min <= bx_ <= box.x_max and box.y_min <= by_ <= box.y_max):
+        dx, dy = -dx, -dy  # from the spot's side, facing away from it: the ball is pulled
+    aim = (b.x + dx * 1000.0, b.y + dy * 1000.0)
     act = get_ball(ctx, robot, aim, phase, keeper=True)
     if act.phase == "push" and holds_ball(ctx, robot, 25.0):
         return Act(act.goal, "place", "carry", spot)
