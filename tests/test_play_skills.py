@@ -9,6 +9,7 @@ from collections.abc import Callable
 
 from susano_ai.config import Config, load_config
 from susano_ai.datagram import Datagram
+from susano_ai.referee import encode_referee
 from susano_ai.sim.core import SimulatorCore
 from susano_ai.sim.setup import OpponentStart, RobotStart, SimSetup
 from susano_ai.tick.core import TickCore, TickInputs, TickOutput
@@ -147,14 +148,8 @@ def test_kick_and_chip_speeds_follow_the_ball_model() -> None:
     assert chip_height_mm(910.0, v, angle) > 180.0 and chip_height_mm(1090.0, v, angle) > 180.0
 
 
-def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> None:
-    from susano_ai.referee import encode_referee
-
-    loop = Loop(
-        SimSetup(own=(RobotStart(1, -1500.0, 0.0, 0.0),), ball=(0.0, 500.0)),
-        "referee.enabled=true",
-    )
-    target = (1500.0, -1000.0)  # the designated position (vision frame = ours here)
+def placement_referee(target: tuple[float, float]) -> Callable[[Loop], bytes]:
+    """BALL_PLACEMENT_BLUE to ``target``, a packet every tick."""
 
     def referee(lp: Loop) -> bytes:
         return encode_referee(
@@ -164,6 +159,17 @@ def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> Non
             command_timestamp_us=0,
             designated_position=target,
         )
+
+    return referee
+
+
+def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> None:
+    loop = Loop(
+        SimSetup(own=(RobotStart(1, -1500.0, 0.0, 0.0),), ball=(0.0, 500.0)),
+        "referee.enabled=true",
+    )
+    target = (1500.0, -1000.0)  # the designated position (vision frame = ours here)
+    referee = placement_referee(target)
 
     done: list[float] = []
 
@@ -183,8 +189,6 @@ def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> Non
 
 
 def test_a_ball_against_the_wall_outside_the_field_is_pulled_back_and_placed() -> None:
-    from susano_ai.referee import encode_referee
-
     # the ball lies against the boundary wall beyond the touch line: nobody can get behind it
     cfg = config()
     wall_y = cfg.geometry.half_width + cfg.geometry.boundary_width
@@ -194,15 +198,7 @@ def test_a_ball_against_the_wall_outside_the_field_is_pulled_back_and_placed() -
         "referee.enabled=true",
     )
     target = (2500.0, -3500.0)
-
-    def referee(lp: Loop) -> bytes:
-        return encode_referee(
-            "BALL_PLACEMENT_BLUE",
-            command_counter=1,
-            packet_timestamp_us=lp.t // 1000,
-            command_timestamp_us=0,
-            designated_position=target,
-        )
+    referee = placement_referee(target)
 
     def placed(lp: Loop) -> bool:
         b = lp.sim.ball_state()
@@ -231,3 +227,39 @@ def test_with_the_goal_closed_the_attacker_passes_and_a_mate_receives() -> None:
 
     assert loop.run(15.0, received), f"no pass received (passes armed by {set(passed)})"
     assert set(passed) == {1}
+
+
+def _stop_referee(lp: Loop) -> bytes:
+    return encode_referee(
+        "STOP", command_counter=1, packet_timestamp_us=lp.t // 1000, command_timestamp_us=0
+    )
+
+
+def test_in_stop_a_robot_by_the_ball_steps_out_and_keeps_the_rules_distance() -> None:
+    # the robot stands 300 mm from the ball on the far side from its waiting spot (900 mm
+    # from the ball toward our goal), and in a corner between the ball and the lines: after
+    # the referee's 2 s of grace it is never within 500 mm of the ball (590 between centres)
+    cfg = config()
+    hl, hw = cfg.geometry.half_length, cfg.geometry.half_width
+    cases = [
+        ((0.0, 0.0), (300.0, 0.0)),
+        ((hl - 500.0, hw - 400.0), (hl - 260.0, hw - 200.0)),
+    ]
+    for ball, start in cases:
+        loop = Loop(
+            SimSetup(own=(RobotStart(1, *start, math.pi),), ball=ball),
+            "referee.enabled=true",
+        )
+        loop.run(2.0, referee=_stop_referee)
+        closest = math.inf
+
+        def watch(lp: Loop) -> bool:
+            nonlocal closest
+            x, y, _ = lp.robot(1)
+            b = lp.sim.ball_state()
+            assert b is not None
+            closest = min(closest, math.hypot(x - b.x, y - b.y))
+            return False
+
+        loop.run(3.0, watch, referee=_stop_referee)
+        assert closest > 590.0, (ball, start, closest)

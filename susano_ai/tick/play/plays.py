@@ -50,6 +50,7 @@ KEEP_AWAY_STATES = ("stop", "timeout", "free_kick_theirs")
 SPREAD_MM = 1200.0  # supporter spots at least this far apart
 DRIBBLE_KICK = 1.5  # m/s: the soft kick that pushes the ball on (no dribbling over 1 m)
 WAIT_MM = 900.0  # the attacker's distance from the ball while it may not play it
+NEAR_BALL_MM = 700.0  # nearer the ball than this (the rules' 590 plus margins), step out first
 SCORE_EVERY = 8  # ticks between two scorings of the supporter grid
 SHOT_AVERAGE = 0.9  # a shot's average speed on its way, as a share of its kick speed
 
@@ -123,7 +124,11 @@ class GameLayer:
         self._roles = roles
         acts = self._play(state, game, ctx, world, robots, roles)
         if state in KEEP_AWAY_STATES:
-            acts = {rid: _away_from_ball(act, ball) for rid, act in acts.items()}
+            by_id = {r.id: r for r in robots}
+            acts = {
+                rid: _away_from_ball(act, ball, by_id[rid], world.field)
+                for rid, act in acts.items()
+            }
         goals: dict[int, Goal] = {}
         intents: list[RobotIntent] = []
         for r in robots:
@@ -520,17 +525,42 @@ class GameLayer:
         )
 
 
-def _away_from_ball(act: Act, ball: BallState) -> Act:
-    """The act with its goal moved straight out from the ball to ``WAIT_MM`` when nearer:
-    where the rules keep the robots 500 mm away, a goal well outside their disc does not
-    jitter from side to side of it, and the way there does not cut through it."""
+def _away_from_ball(act: Act, ball: BallState, robot: RobotState, f: FieldGeometry) -> Act:
+    """Where the rules keep the robots 500 mm from the ball: a robot within ``NEAR_BALL_MM`` of
+    the ball whose way to its goal passes nearer it first steps straight out from the ball on
+    its own side (going round the ball it would skirt the rules' disc, a hair inside it); a
+    goal nearer the ball
+    than ``WAIT_MM`` is moved straight out from the ball to ``WAIT_MM`` (it does not jitter
+    from side to side of the disc). A point that falls off the field (the ball by a line or in
+    a corner) is taken toward the field's centre instead."""
     g = act.goal
     d = math.hypot(g.x - ball.x, g.y - ball.y)
+    rd = math.hypot(robot.x - ball.x, robot.y - ball.y)
+    if 1.0 < rd < NEAR_BALL_MM:
+        passes, _ = segment_distances(
+            robot.x, robot.y, g.x, g.y, np.array([ball.x]), np.array([ball.y])
+        )
+        if float(passes[0]) < rd - 1.0:  # the way to the goal comes nearer the ball
+            ux, uy = unit(robot.x - ball.x, robot.y - ball.y)
+            return _moved(act, _on_field(ball, ux, uy, f))
     if d >= WAIT_MM:
         return act
     ux, uy = unit(g.x - ball.x, g.y - ball.y) if d > 1.0 else (-1.0, 0.0)
-    goal = replace(g, x=ball.x + ux * WAIT_MM, y=ball.y + uy * WAIT_MM)
-    return Act(goal, act.skill, act.phase, act.target)
+    return _moved(act, _on_field(ball, ux, uy, f))
+
+
+def _on_field(ball: BallState, ux: float, uy: float, f: FieldGeometry) -> tuple[float, float]:
+    """The point ``WAIT_MM`` from the ball along (ux, uy), or toward the field's centre when
+    that point is off the field."""
+    x, y = ball.x + ux * WAIT_MM, ball.y + uy * WAIT_MM
+    if abs(x) > f.half_length - f.robot_radius or abs(y) > f.half_width - f.robot_radius:
+        cx, cy = unit(-ball.x, -ball.y)
+        x, y = ball.x + cx * WAIT_MM, ball.y + cy * WAIT_MM
+    return x, y
+
+
+def _moved(act: Act, to: tuple[float, float]) -> Act:
+    return Act(replace(act.goal, x=to[0], y=to[1]), act.skill, act.phase, act.target)
 
 
 def _opponents(world: WorldState) -> np.ndarray:
