@@ -316,7 +316,7 @@ async def _sequence(gc: GameController, control: int, phases: dict[str, Phase]) 
     await place(2000.0, 0.0)  # their penalty mark (they attack -x)
     # the referee puts the ball on the mark by hand meanwhile: a STOP of a few seconds
     await phase("stop_before_penalty", 4.0, "STOP", next_command="PREPARE_PENALTY_YELLOW")
-    await phase("penalty", 3.0, "PREPARE_PENALTY_YELLOW")
+    await phase("penalty", 4.0, "PREPARE_PENALTY_YELLOW")  # time to get 1 m behind it
     await phase("stop_before_kickoff", 0.3, "STOP", next_command="PREPARE_KICKOFF_YELLOW")
     await place(0.0, 0.0)
     await phase("kickoff_theirs", 4.5, "PREPARE_KICKOFF_YELLOW")
