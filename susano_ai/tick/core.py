@@ -454,10 +454,9 @@ class TickCore:
                 limits = limits_of.get(key)
                 if limits is None:
                     limits = limits_of[key] = self._limits(c, f)
-                # already inside one of the rules' discs (round the ball, or along a
-                # placement's way): the legal goal is the shortest way out, and the disc as an
-                # obstacle would only block it (a robot between the ball and the lines waited
-                # there for ever)
+                # already inside the rules' disc round the ball: the legal goal is the shortest
+                # way out, and the ball as an obstacle would only block it (a robot between
+                # the ball and the lines waited there for ever)
                 limits = _outside_only(limits, robot, world, f)
                 if planned is None:
                     new_state, decision = self._plan(
@@ -608,13 +607,11 @@ def _kicker(
 
 
 def _outside_only(limits: Limits, robot: RobotState, world: WorldState, f: FieldGeometry) -> Limits:
-    """``limits`` without the keep-out discs (and the ball's) that the robot stands inside."""
+    """``limits`` without the ball's disc when the robot stands inside it. (The placement's
+    discs stay: dropping those too was tried and left, unproven.)"""
     ball = limits.avoid_ball_mm
     b = world.ball
     known = b is not None and math.isfinite(b.x) and math.isfinite(b.y)
     if ball > 0.0 and b is not None and known:
         ball = 0.0 if math.hypot(robot.x - b.x, robot.y - b.y) < ball + f.robot_radius else ball
-    discs = tuple(d for d in limits.keep_out if math.hypot(robot.x - d[0], robot.y - d[1]) >= d[2])
-    if ball == limits.avoid_ball_mm and len(discs) == len(limits.keep_out):
-        return limits
-    return replace(limits, avoid_ball_mm=ball, keep_out=discs)
+    return limits if ball == limits.avoid_ball_mm else replace(limits, avoid_ball_mm=ball)
