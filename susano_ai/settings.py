@@ -200,6 +200,12 @@ class PlannerSettings:
     closing_decel: float = rng(2.4, 0.0, 50.0)
     # A target closer than this to an obstacle centre is moved out to this distance (mm).
     target_clearance: float = rng(200.0, 0.0, 1000.0)
+    # Contesting the ball (paper mode): a robot with its dribbler on may come this close (centre
+    # to centre, mm; R_CR and the target clearance shrink to it) to an opponent within
+    # contest_range (mm) of the ball, so an opponent standing at the ball does not keep it (the
+    # closing cap still slows the approach: a touch is never a crash). 0 turns it off.
+    contest_clearance: float = rng(195.0, 0.0, 1000.0)
+    contest_range: float = rng(400.0, 0.0, 5000.0)
     # Moving robots are avoided where they will be when this robot passes them, both going
     # straight on, looking at most this far ahead (s; 0 turns prediction off), if they move
     # faster than predict_min_speed (m/s; tracker noise on a standing robot stays below it).
@@ -235,6 +241,9 @@ class PlannerSettings:
     # sqrt(crash_speed^2 + 2 improved_decel gap) before it.
     crash_speed: float = rng(1.2, 0.0, 1.5)
     crash_range: float = rng(600.0, 0.0, 5000.0)
+    # Paper mode too: the same crash-rule cap against the opponents (crash_speed, crash_range,
+    # improved_decel), clamping the speed at once like the closing cap.
+    paper_crash_cap: bool = True
     # Improved mode: a teammate's track is swept at most this far ahead (s): they re-plan too.
     team_horizon_s: float = rng(0.5, 0.0, 5.0)
 
@@ -403,6 +412,9 @@ class PlaySettings:
     # A shot is taken only when the ball gets to every point of its way this much sooner (s)
     # than any opponent can (a keeper counts where it can get to, not where it stands).
     shot_lead_s: float = rng(0.05, -1.0, 2.0)
+    # For that lead the opponents start from rest and gain speed at this rate up to
+    # robot_speed (m/s^2; 0: at robot_speed at once, the most a keeper could do).
+    shot_keeper_accel: float = rng(3.0, 0.0, 50.0)
     # Distance from the robot's centre to its front, where the ball sits at the mouth (mm).
     mouth_mm: float = rng(80.0, 0.0, 200.0)
     # Get the ball: the robot lines up this far behind the ball before going in (mm).
@@ -605,6 +617,12 @@ class MatchSettings:
     free_kick_s: float = rng(5.0, 0.5, 60.0)
     # A penalty kick must be finished within this long (s).
     penalty_s: float = rng(10.0, 1.0, 60.0)
+    # No progress: the ball kept within 100 mm of one point this long while the game runs is
+    # NO_PROGRESS_IN_GAME, STOP then FORCE_START, not a foul (s; Division A: 5, Division B: 10).
+    no_progress_s: float = rng(5.0, 0.5, 120.0)
+    # The ball inside a team's own defense area longer than this while the game runs is that
+    # team's KEEPER_HELD_BALL, a free kick for the other team (s; Division A: 5, Division B: 10).
+    keeper_held_s: float = rng(5.0, 0.5, 120.0)
     # The simulator places the ball itself (a teleport) instead of commanding BALL_PLACEMENT.
     auto_placement: bool = True
     # Ball placement by a team: time allowed (s), tolerance around the target (mm), the ball at

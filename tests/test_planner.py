@@ -198,3 +198,56 @@ def test_random_worlds_never_nan_never_above_cap_deterministic(
     assert 0.0 <= d1.speed <= cap + 1e-12
     assert math.hypot(c.forward, c.left) <= cap + 1e-9
     assert abs(c.angular) <= S.max_angular + 1e-12
+
+
+def _drive(goal: Goal, opponents: tuple[RobotState, ...], s: PlannerSettings) -> float:
+    """A robot that follows its commands exactly from (-600, 0), facing +x, for 3 s: the least
+    distance (mm) it came to the point (0, 0)."""
+    x, y = -600.0, 0.0
+    state = PlannerState()
+    least = math.inf
+    ball = BallState(0.0, 0.0)
+    for _ in range(190):
+        robot = RobotState(0, x, y, 0.0, vx=state.speed)
+        w = WorldState(0, (robot,), opponents, ball, F)
+        state, d = plan(state, robot, goal, w, F, Limits(), s)
+        x += d.command.forward * 16.0
+        y += d.command.left * 16.0
+        least = min(least, math.hypot(x, y))
+    return least
+
+
+def test_a_robot_handling_the_ball_may_come_close_to_opponents_at_the_ball() -> None:
+    # the ball at (0, 0) with two opponents at it (one touching it), as in a jam seen in a
+    # bench match; our robot drives into the ball with its dribbler on (the game layer's push):
+    # it gets the ball to its mouth (centre to ball centre about 101.5 mm), where R_CR and the
+    # target clearance would hold it off, out of reach
+    opp = (RobotState(0, 104.0, -49.0, math.pi), RobotState(1, 166.0, 120.0, math.pi))
+    ux, uy = 0.835, 0.551
+    push = Goal(80.0 * ux, 80.0 * uy, math.atan2(uy, ux), dribbler=1.0)
+    assert _drive(push, opp, S) < 100.0
+    off = PlannerSettings(contest_clearance=0.0)
+    assert _drive(push, opp, off) > 125.0
+    # without the dribbler (only going near) the usual clearance holds
+    near = Goal(80.0 * ux, 80.0 * uy, math.atan2(uy, ux))
+    assert _drive(near, opp, S) > 125.0
+
+
+def test_paper_mode_keeps_the_closing_speed_toward_an_opponent_under_the_crash_rule() -> None:
+    # ours at 2.5 m/s toward a target straight ahead, an opponent 532 mm away 23 degrees off
+    # the way, coming at it: the closing speed along the centre line stays under what lets it
+    # brake to crash_speed by a touch (sqrt(v0^2 + 2 a gap)), and only with the cap
+    d, a = 532.0, math.radians(23.0)
+    ux, uy = math.cos(a), math.sin(a)
+    ovx, ovy = -0.79, 0.35
+    allowed = math.sqrt(S.crash_speed**2 + 2.0 * S.improved_decel * 1e-3 * (d - 180.0))
+    for cap in (True, False):
+        s = PlannerSettings(paper_crash_cap=cap)
+        state = PlannerState(speed=2.5, cycles=50, goal_x=3000.0, goal_y=0.0)
+        robot = RobotState(0, 0.0, 0.0, 0.0, vx=2.5)
+        opp = (RobotState(0, d * ux, d * uy, math.pi, vx=ovx, vy=ovy),)
+        w = WorldState(0, (robot,), opp, None, F)
+        _, dec = plan(state, robot, Goal(3000.0, 0.0), w, F, Limits(), s)
+        vx, vy = dec.command.forward, dec.command.left  # heading 0: the field frame
+        closing = (vx - ovx) * ux + (vy - ovy) * uy
+        assert (closing <= allowed + 1e-9) is cap, (cap, closing, allowed)

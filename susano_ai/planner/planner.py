@@ -42,7 +42,7 @@ from .avoidance import (
     guard_heading_near,
     virtual_obstacles,
 )
-from .improved import plan_improved
+from .improved import Body, crash_cap, plan_improved
 from .penalty import PenaltyZone, move_target_out, penalty_zones, zones_to_keep
 from .speed import approach_cap, eq6_cap, eq18_cap, ramp, turn_radius
 from .steps import (
@@ -226,6 +226,10 @@ def plan(
     phi = math.atan2(dy, dx) + av.angle
     obstacles.extend(virtuals)
     hx, hy, cap_c = _guarded_heading(robot, measured, phi, tx, ty, obstacles, settings)
+    if settings.paper_crash_cap:
+        cap_x = crash_cap(rx, ry, hx, hy, _opponent_bodies(world, settings), settings)
+        if cap_x < cap_c:
+            cap_c = cap_x  # clamps at once, as the closing cap does
 
     # 4. speed
     cap_d = eq6_cap(dist, settings.stop_distance, settings.sp_min)
@@ -276,8 +280,49 @@ def _target_and_obstacles(
         horizon = min(settings.predict_horizon_s, d_goal / speed) if speed > 0.0 else 0.0
         approach = Approach(rx, ry, (tx - rx) / d_goal, (ty - ry) / d_goal, speed, horizon)
     obstacles = obstacles_for(robot.id, world, limits, settings, approach)
+    ball = world.ball
+    if goal.dribbler > 0.0 and settings.contest_clearance > 0.0 and ball is not None:
+        obstacles, others = _contested(obstacles, ball.x, ball.y, settings)
+        tx, ty = push_target(tx, ty, rx, ry, others, settings.target_clearance)
+        return tx, ty, obstacles
     tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
     return tx, ty, obstacles
+
+
+def _opponent_bodies(world: WorldState, settings: PlannerSettings) -> list[Body]:
+    """The opponents as the improved mode's crash cap sees them (``improved.crash_cap``): at
+    a touch the closing speed along the centre line stays under ``crash_speed``."""
+    v0 = settings.crash_speed
+    isfinite = math.isfinite
+    out: list[Body] = []
+    for ob, vx, vy, _moving, own in _world_rows(world, settings):
+        if own is None:
+            if not (isfinite(vx) and isfinite(vy)):
+                vx = vy = 0.0
+            out.append((ob[0], ob[1], vx, vy, v0))
+    return out
+
+
+def _contested(
+    obstacles: list[Obstacle], bx: float, by: float, settings: PlannerSettings
+) -> tuple[list[Obstacle], list[Obstacle]]:
+    """The obstacles with the opponents within ``contest_range`` of the ball shrunk to
+    ``contest_clearance`` (R_CR; E_CR keeps its margin over it), and the obstacles other than
+    those: a robot handling the ball may come that close to them, and its target (the ball)
+    is not pushed out from them (the closing cap stops it at their circles)."""
+    c = settings.contest_clearance
+    reach2 = settings.contest_range**2
+    extra = settings.e_cr - settings.r_cr
+    out: list[Obstacle] = []
+    others: list[Obstacle] = []
+    for ob in obstacles:
+        ox, oy, r, _e, oid = ob
+        if 0 <= oid < OWN_ID_OFFSET and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
+            out.append((ox, oy, c, c + extra, oid))
+        else:
+            out.append(ob)
+            others.append(ob)
+    return out, others
 
 
 def _guarded_heading(

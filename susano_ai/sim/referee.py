@@ -17,7 +17,11 @@ rule's restart spot, the ball placed by the simulator (``match.auto_placement``,
 through the core) or by that team (BALL_PLACEMENT with ``designated_position``, checked against
 ``match.placement_tolerance_mm``, at rest, within ``match.placement_timeout_s``; a failure gives
 the free kick and the placement to the other team, a second failure is placed by the simulator).
-Timeouts on request (:meth:`MatchReferee.request_timeout`) at the next stoppage.
+No progress (RULES.md §2): while the game runs (the ball in play, neither team restarting), the
+ball kept within 100 mm of one point for ``match.no_progress_s`` is NO_PROGRESS_IN_GAME (a
+"stoppage" event, not a foul): STOP, then FORCE_START with the ball where it lay, or at the
+nearest free-kick spot where that is no legal restart point. Timeouts on request
+(:meth:`MatchReferee.request_timeout`) at the next stoppage.
 
 Fouls, both teams, as RULES.md §8-10 has them: BOT_CRASH_UNIQUE / BOT_CRASH_DRAWN (the physics'
 contacts: the approach speed along the centre line above 1.5 m/s, the faster robot at fault,
@@ -25,11 +29,13 @@ both when their speeds differ by less than 0.3 m/s; a free kick for the other te
 ``match.crash_stops``), BOT_TOO_FAST_IN_STOP (after the 2 s grace, once per robot per stoppage),
 BOT_TOO_CLOSE_IN_STOP (closer than 500 mm to the ball in STOP after the grace; recorded, not
 counted: the rules give no automatic sanction), DEFENDER_TOO_CLOSE_TO_KICK_POINT (the kicker's
-timer restarts), DEFENDER_IN_DEFENSE_AREA (a penalty), ATTACKER_TOUCHED_BALL_IN_DEFENSE_AREA and
+timer restarts), DEFENDER_IN_DEFENSE_AREA (a penalty), KEEPER_HELD_BALL (the ball inside a team's
+own defense area for longer than ``match.keeper_held_s`` while the game runs: a free kick for
+the other team from the nearest free-kick spot), ATTACKER_TOUCHED_BALL_IN_DEFENSE_AREA and
 BOT_KICKED_BALL_TOO_FAST (non-stopping), ATTACKER_DOUBLE_TOUCHED_BALL (a free kick, not counted),
 BOT_INTERFERED_PLACEMENT (+10 s placement time, one counted per placement). Every third counted
 foul is a yellow card (a third active one: a red card), which lowers ``max_allowed_bots`` for
-``match.yellow_card_s`` of playing time. Every goal, out, foul, card and placement is a
+``match.yellow_card_s`` of playing time. Every goal, out, foul, card, placement and stoppage is a
 :class:`MatchEvent` (with the robots and positions) in :attr:`MatchReferee.events` and the
 packets' ``status_message`` (PROTOCOLS.md does not give GameEvent's fields).
 """
@@ -66,6 +72,9 @@ SKIP_PLACEMENT_DEFENSE_MM = 700.0
 LINE_MARGIN = 200.0
 DEFENSE_MARGIN = 1000.0
 MAX_PLACEMENT_FAILURES = 5
+# No progress: the ball "stays" while it keeps within this of where the stall began (the real
+# game controller's tolerance, 0.1 m); a ball moved further starts a new stall from there.
+STALL_RADIUS_MM = 100.0
 CARDS_FOR_RED = 2  # a card while this many are active is red
 
 # Fouls counted in the foul counter (the others are recorded only).
@@ -78,6 +87,7 @@ COUNTED = frozenset(
         "ATTACKER_TOUCHED_BALL_IN_DEFENSE_AREA",
         "BOT_KICKED_BALL_TOO_FAST",
         "BOT_INTERFERED_PLACEMENT",
+        "KEEPER_HELD_BALL",
     }
 )
 STOP_FOULS = frozenset({"BOT_TOO_FAST_IN_STOP", "BOT_TOO_CLOSE_IN_STOP"})
@@ -108,8 +118,8 @@ class MatchEvent:
     or the robot for a robot's foul)."""
 
     t_ns: int
-    kind: str  # goal, out, foul, card, placement, timeout, stage
-    type: str  # GOAL, BALL_LEFT_FIELD_TOUCH_LINE, BOT_CRASH_UNIQUE, YELLOW_CARD, ...
+    kind: str  # goal, out, foul, card, placement, timeout, stage, stoppage
+    type: str  # GOAL, BALL_LEFT_FIELD_TOUCH_LINE, BOT_CRASH_UNIQUE, NO_PROGRESS_IN_GAME, ...
     team: TeamColor | None
     x: float
     y: float
@@ -274,6 +284,8 @@ class MatchReferee:
         self._stop_flagged: set[tuple[str, TeamColor, int]] = set()
         self._raised_ns: dict[tuple[str, TeamColor], int] = {}
         self._placement: _Placement | None = None
+        self._stall: tuple[int, float, float] | None = None  # since when, where the ball lay
+        self._held: tuple[TeamColor, int] | None = None  # whose defense area holds it, since
         self._timeout_requests: list[TeamColor] = []
         self._timeout_team: TeamColor | None = None
         self._started = False
@@ -345,6 +357,7 @@ class MatchReferee:
         if t_ns >= self._next_check_ns:
             self._next_check_ns = t_ns + self._check_period_ns
             self._robot_checks(t_ns, core, out)
+            self._stall_checks(t_ns, core, out)
         self._phase_step(t_ns, core, out)
         if t_ns >= self._next_packet_ns:
             out.append(self._packet(t_ns))
@@ -980,6 +993,54 @@ class MatchReferee:
                     self.deadline_ns = t_ns + s_to_ns(length)
             break
 
+    def _stall_checks(self, t_ns: int, core: SimulatorCore, out: list[bytes]) -> None:
+        """KEEPER_HELD_BALL, then NO_PROGRESS_IN_GAME: only while the game runs (the ball in
+        play, neither team restarting); the timers start again with every running phase."""
+        ball = core.ball_state() if self.phase == RUNNING else None
+        if ball is None:
+            self._stall = None
+            self._held = None
+            return
+        if self._held is not None and self._held[1] < self.phase_ns:
+            self._held = None
+        if self._stall is not None and self._stall[0] < self.phase_ns:
+            self._stall = None
+        at = (ball.x, ball.y)
+        colors: tuple[TeamColor, ...] = ("blue", "yellow")
+        area = next((c for c in colors if self._defense_area(c).contains(*at)), None)
+        if area is None:
+            self._held = None
+        elif self._held is None or self._held[0] != area:
+            self._held = (area, t_ns)
+        elif t_ns - self._held[1] > s_to_ns(self.s.keeper_held_s):
+            held_s = round((t_ns - self._held[1]) * 1e-9, 3)
+            self._held = self._stall = None
+            keeper = core.pose(area, self.teams[area].goalkeeper)
+            self._foul(
+                t_ns,
+                "KEEPER_HELD_BALL",
+                area,
+                [] if keeper is None else [keeper],
+                core,
+                at=at,
+                detail=(("duration_s", held_s),),
+            )
+            spot = self._free_kick_spot(*at)
+            self._stop_for(self._free_kick(other_color(area), spot), t_ns, core, out)
+            return
+        stall = self._stall
+        if stall is None or math.hypot(at[0] - stall[1], at[1] - stall[2]) > STALL_RADIUS_MM:
+            self._stall = (t_ns, at[0], at[1])
+        elif t_ns - stall[0] > s_to_ns(self.s.no_progress_s):
+            spot = self._free_kick_spot(*at)  # the ball itself where it is a legal restart point
+            self._stall = self._held = None
+            detail = (
+                ("duration_s", round((t_ns - stall[0]) * 1e-9, 3)),
+                ("spot", [round(v, 1) for v in spot]),
+            )
+            self._event(t_ns, "stoppage", "NO_PROGRESS_IN_GAME", None, core, at=at, detail=detail)
+            self._stop_for(Restart("force_start", None, spot), t_ns, core, out)
+
     def _may_raise(self, name: str, color: TeamColor, t_ns: int) -> bool:
         """The same foul of one team is not raised again within 2 s."""
         last = self._raised_ns.get((name, color))
@@ -1000,11 +1061,13 @@ class MatchReferee:
         *,
         counted: bool | None = None,
         detail: tuple[tuple[str, Any], ...] = (),
+        at: tuple[float, float] | None = None,
     ) -> None:
         counts = name in COUNTED if counted is None else counted
         team = self.teams[color]
         team.by_type[name] += 1
-        at = (robots[0].x, robots[0].y) if robots else (0.0, 0.0)
+        if at is None:
+            at = (robots[0].x, robots[0].y) if robots else (0.0, 0.0)
         positions = tuple((p.color, p.id, p.x, p.y) for p in robots)
         self._event(
             t_ns, "foul", name, color, core, robots=positions, at=at, counted=counts, detail=detail

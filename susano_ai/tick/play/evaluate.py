@@ -159,10 +159,12 @@ def pass_margin(
     ball_speed: float,
     robot_speed: float,
     reach_mm: float,
+    accel: float = 0.0,
 ) -> np.ndarray:
     """For each receiver point: the smallest lead (s) the ball, at an average ``ball_speed``
     (m/s), has over the quickest opponent (at ``robot_speed``, reaching ``reach_mm`` around
-    it) at the points of the line ball -> receiver. inf without opponents."""
+    it; with ``accel`` > 0 (m/s^2) starting from rest, else at full speed at once) at the
+    points of the line ball -> receiver. inf without opponents."""
     if opp.shape[0] == 0:
         return np.full(px.shape, np.inf)
     f = LINE_SHARES[:, None]
@@ -174,7 +176,19 @@ def pass_margin(
     ox = opp[:, 0, None, None]
     oy = opp[:, 1, None, None]
     d = np.hypot(lx - ox, ly - oy).min(axis=0) - reach_mm  # (N, L, C) -> (L, C)
-    t_opp = np.maximum(d, 0.0) / (robot_speed * 1e3) + 0.1
+    d = np.maximum(d, 0.0)
+    if accel > 0.0:  # from rest: sqrt(2 d / a) up to full speed, then at it
+        ramp_mm = robot_speed * robot_speed / (2.0 * accel) * 1e3
+        t_opp = (
+            np.where(
+                d <= ramp_mm,
+                np.sqrt(2.0 * d * 1e-3 / accel),
+                robot_speed / accel + (d - ramp_mm) / (robot_speed * 1e3),
+            )
+            + 0.1
+        )
+    else:
+        t_opp = d / (robot_speed * 1e3) + 0.1
     return np.asarray((t_opp - t_ball).min(axis=0))
 
 
@@ -185,13 +199,16 @@ def shot_leads(
     field: FieldGeometry,
     ball_speed: float,
     robot_speed: float,
+    accel: float = 0.0,
 ) -> tuple[float, np.ndarray, np.ndarray]:
     """The goal line's x, the target y values along the mouth and, for each, the lead (s) a
-    shot at ``ball_speed`` has over the quickest opponent (:func:`pass_margin`), taken as the
-    least over the target and its neighbours so that a small aim error keeps the lead."""
+    shot at ``ball_speed`` has over the quickest opponent (:func:`pass_margin`, ``accel`` as
+    there), taken as the least over the target and its neighbours so that a small aim error
+    keeps the lead."""
     gx, ty = goal_targets(field)
     reach = field.robot_radius + field.ball_radius
-    lead = pass_margin(bx, by, np.full(ty.shape, gx), ty, opp, ball_speed, robot_speed, reach)
+    tx = np.full(ty.shape, gx)
+    lead = pass_margin(bx, by, tx, ty, opp, ball_speed, robot_speed, reach, accel)
     padded = np.concatenate((lead[:1], lead, lead[-1:]))
     robust = np.minimum(np.minimum(padded[:-2], padded[1:-1]), padded[2:])
     return gx, ty, robust

@@ -53,6 +53,8 @@ WAIT_MM = 900.0  # the attacker's distance from the ball while it may not play i
 NEAR_BALL_MM = 700.0  # nearer the ball than this (the rules' 590 plus margins), step out first
 SCORE_EVERY = 8  # ticks between two scorings of the supporter grid
 SHOT_AVERAGE = 0.9  # a shot's average speed on its way, as a share of its kick speed
+ALIGNED_COS = math.cos(0.5)  # a robot coming at the ball within this of the aim is lined up
+POKE_COS = 0.3  # a poke leads away from our goal: its cosine with the goal -> ball way
 
 
 @dataclass(frozen=True, slots=True)
@@ -443,7 +445,9 @@ class GameLayer:
         b = ctx.ball
         opp = _opponents(world)
         _, _, angle = best_shot(b.x, b.y, opp, f)
-        gx, mouth, lead = shot_leads(b.x, b.y, opp, f, SHOT_AVERAGE * s.shot_speed, s.robot_speed)
+        gx, mouth, lead = shot_leads(
+            b.x, b.y, opp, f, SHOT_AVERAGE * s.shot_speed, s.robot_speed, s.shot_keeper_accel
+        )
         i = int(np.argmax(lead))
         gy = float(mouth[i])
         d_goal = math.hypot(gx - b.x, gy - b.y)
@@ -492,6 +496,9 @@ class GameLayer:
             return Choice("chip", aim, chip=chip, tolerance=0.1)
         if d_goal < s.shot_range_mm:  # pressed in range: the best chance there is
             return Choice("shot", (gx, gy), kick=s.shot_speed, tolerance=0.1)
+        poke = _poke(b, attacker, f, aim)
+        if poke is not None:
+            return Choice("poke", poke, kick=3.5, tolerance=0.25)
         return Choice("advance", aim, kick=3.5, tolerance=0.1)
 
     def _spot_values(self, mates: Sequence[RobotState]) -> np.ndarray | None:
@@ -523,6 +530,23 @@ class GameLayer:
         return chip_speed(
             first, length, angle, self._s.chip_clear_mm, self._s.max_kick_speed, f.robot_radius
         )
+
+
+def _poke(
+    ball: BallState, robot: RobotState, f: FieldGeometry, aim: tuple[float, float]
+) -> tuple[float, float] | None:
+    """Pressed, with the robot not behind the ball for ``aim`` (it would have to go round
+    while the opponents close in): the ball played on the way the robot comes at it, when that
+    way leads away from our goal (``POKE_COS``) and is no more than a right angle off ``aim``
+    (None otherwise)."""
+    ux, uy = unit(ball.x - robot.x, ball.y - robot.y)
+    ax, ay = unit(aim[0] - ball.x, aim[1] - ball.y)
+    if ux * ax + uy * ay > ALIGNED_COS or ux * ax + uy * ay < 0.0:
+        return None  # lined up already (the kick at aim is as quick), or a way back
+    gx, gy = unit(ball.x + f.half_length, ball.y)
+    if ux * gx + uy * gy < POKE_COS:
+        return None
+    return (ball.x + ux * 2000.0, ball.y + uy * 2000.0)
 
 
 def _away_from_ball(act: Act, ball: BallState, robot: RobotState, f: FieldGeometry) -> Act:

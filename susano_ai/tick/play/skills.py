@@ -135,13 +135,20 @@ def get_ball(
             dribbler=1.0,
         )
         return Act(goal, name, "push", aim)
+    clear = ctx.field.robot_radius + ctx.field.ball_radius + 60.0
+    rd = math.hypot(rx, ry)
+    if kicker and 1.0 < rd < clear - 20.0 and ctx.ball_speed <= BALL_MOVING:
+        # a restart's kicker by the ball but not lined up (after placing it): straight out
+        # first, so going round does not drag it (a drag puts it in play, the next touch is a
+        # double touch)
+        ox, oy = bx + rx / rd * (clear + 20.0), by + ry / rd * (clear + 20.0)
+        return Act(Goal(ox, oy, robot.theta, keeper, kicker), name, "back_off", aim)
     px, py = bx - dx * s.behind_mm, by - dy * s.behind_mm
     # does the straight way to the point behind pass the ball?
     sx, sy = px - robot.x, py - robot.y
     ll = sx * sx + sy * sy
     f = 0.0 if ll < 1e-9 else max(0.0, min(1.0, ((bx - robot.x) * sx + (by - robot.y) * sy) / ll))
     gap = math.hypot(robot.x + f * sx - bx, robot.y + f * sy - by)
-    clear = ctx.field.robot_radius + ctx.field.ball_radius + 60.0
     if gap < clear and along > -s.behind_mm * 0.5:
         side = 1.0 if lat >= 0.0 else -1.0
         off = clear + 140.0
@@ -198,7 +205,8 @@ def receive(
 def keeper(ctx: Ctx, robot: RobotState, phase: str, *, may_clear: bool) -> Act:
     """Keep goal: on the arc of ``play.keeper_arc_mm`` about the goal centre between ball and
     goal (``guard``); to where a ball rolling at the goal crosses the keeper's line (``block``);
-    a ball lying in our defense area is cleared to the side (``clear``, when ``may_clear``)."""
+    a ball lying in our defense area is cleared straight away from the goal (``clear``, when
+    ``may_clear``)."""
     f = ctx.field
     b = ctx.ball
     gx = -f.half_length
@@ -215,7 +223,10 @@ def keeper(ctx: Ctx, robot: RobotState, phase: str, *, may_clear: bool) -> Act:
             return Act(Goal(line_x, y, theta, True), "keeper", "block", (line_x, y))
     inside = area.x_min <= b.x <= area.x_max and area.y_min <= b.y <= area.y_max
     if may_clear and inside and ctx.ball_speed < 0.5:
-        aim = (0.0, math.copysign(f.half_width * 0.7, b.y if b.y != 0.0 else 1.0))
+        # straight away from the goal centre: the keeper, between the ball and the goal, is
+        # mostly behind the ball for that already (the rules give it 5 s to get it out)
+        ux, uy = unit(b.x - gx, b.y)
+        aim = (b.x + ux * 3000.0, b.y + uy * 3000.0)
         act = get_ball(ctx, robot, aim, phase, kick=4.0, tolerance=0.3, keeper=True)
         return Act(act.goal, "keeper", f"clear_{act.phase}", act.target)
     ang = math.atan2(b.y, b.x - gx)
