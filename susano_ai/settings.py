@@ -201,9 +201,9 @@ class PlannerSettings:
     # A target closer than this to an obstacle centre is moved out to this distance (mm).
     target_clearance: float = rng(200.0, 0.0, 1000.0)
     # Contesting the ball (paper mode): a robot with its dribbler on may come this close (centre
-    # to centre, mm; R_CR and the target clearance shrink to it) to an opponent within
-    # contest_range (mm) of the ball, so an opponent standing at the ball does not keep it (the
-    # closing cap still slows the approach: a touch is never a crash). 0 turns it off.
+    # to centre, mm; R_CR shrinks to it, and the target is not pushed off them) to a robot
+    # within contest_range (mm) of the ball, so an opponent (or a teammate) standing at the
+    # ball does not keep it (the closing and crash caps still slow the approach). 0: off.
     contest_clearance: float = rng(195.0, 0.0, 1000.0)
     contest_range: float = rng(400.0, 0.0, 5000.0)
     # Moving robots are avoided where they will be when this robot passes them, both going
@@ -400,7 +400,7 @@ class PlaySettings:
     # Radius of the keeper's arc about the goal centre (mm).
     keeper_arc_mm: float = rng(500.0, 100.0, 2000.0)
     # Speed a pass should have when it reaches the receiver (m/s).
-    pass_arrival_speed: float = rng(1.5, 0.3, 5.0)
+    pass_arrival_speed: float = rng(2.5, 0.3, 5.0)
     # Kick speed of a shot (m/s): the rules allow 6.5 m/s; keep a margin below it.
     shot_speed: float = rng(6.0, 1.0, 6.5)
     # The hardest kick the layer ever asks for (m/s); a pass needing more is not played.

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import pytest
+
 from susano_ai.config import Config, load_config
 from susano_ai.datagram import Datagram
 from susano_ai.referee import encode_referee
@@ -188,8 +190,14 @@ def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> Non
     assert "carry" in phases and "release" in phases and phases[-1] == "leave"
 
 
-def test_a_ball_against_the_wall_outside_the_field_is_pulled_back_and_placed() -> None:
-    # the ball lies against the boundary wall beyond the touch line: nobody can get behind it
+@pytest.mark.parametrize("target", [(2500.0, -3500.0), (2216.0, -3500.0)])
+def test_a_ball_against_the_wall_outside_the_field_is_pulled_back_and_placed(
+    target: tuple[float, float],
+) -> None:
+    # the ball lies against the boundary wall beyond the touch line: nobody can get behind it.
+    # The second target is 31 degrees off the wall's normal: fetched along the way to it, the
+    # robot's mouth could not reach the ball inside its box (a bench match's placement failed
+    # so); it is fetched straight from the field's side
     cfg = config()
     wall_y = cfg.geometry.half_width + cfg.geometry.boundary_width
     ball_y = -(wall_y - 22.0)
@@ -197,7 +205,6 @@ def test_a_ball_against_the_wall_outside_the_field_is_pulled_back_and_placed() -
         SimSetup(own=(RobotStart(1, 2000.0, -2500.0, 0.0),), ball=(3000.0, ball_y)),
         "referee.enabled=true",
     )
-    target = (2500.0, -3500.0)
     referee = placement_referee(target)
 
     def placed(lp: Loop) -> bool:

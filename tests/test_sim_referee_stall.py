@@ -177,3 +177,56 @@ def test_neither_rule_runs_in_stop_placement_or_a_free_kick_not_in_play() -> Non
     [stall] = of_type(m, "NO_PROGRESS_IN_GAME")
     assert 5.0 < (stall.t_ns - free_kick) * 1e-9 < 5.1
     assert m.commands()[-3:] == ["BALL_PLACEMENT_BLUE", "DIRECT_FREE_YELLOW", "STOP"]
+
+
+def test_a_robot_parked_in_the_placement_way_stretches_the_placement_once() -> None:
+    # as in tests/test_sim_referee.py: yellow 3 pushes the ball over blue's goal line, a goal
+    # kick placed by blue; yellow 3 stays where it stopped and yellow 4 stands for good, both
+    # in the way from the ball to the spot. Each stay is called once (+10 s), so the placement
+    # nobody makes fails at 3 + 2 x 10 s (it once stretched the placement by 10 s every 2 s,
+    # for ever)
+    path = after(3.5, -4000.0, 2600.0, -2.0, 0.0, 4.7)
+    setup = SimSetup(
+        own=(RobotStart(0, -3000.0, -3500.0),),
+        opponents=(
+            OpponentStart(3, -4000.0, 2600.0, math.pi, path),
+            OpponentStart(4, -5500.0, 3500.0, math.pi),
+        ),
+        ball=(-4200.0, 2600.0),
+    )
+    m = Match(setup, "match.auto_placement=false", "match.placement_timeout_s=3")
+    m.run(3.0)
+    m.core.world.place_ball(-4200.0, 2600.0)  # the kick-off put it on the centre spot
+    m.run(12.0, until=lambda: m.referee.command == "BALL_PLACEMENT_BLUE")
+    assert m.referee.command == "BALL_PLACEMENT_BLUE"
+    start = m.core.t_ns
+    m.run(30.0, until=lambda: m.referee.command != "BALL_PLACEMENT_BLUE")
+    took = (m.core.t_ns - start) * 1e-9
+    assert 22.9 < took < 23.2, took
+    calls = [e for e in m.referee.events if e.type == "BOT_INTERFERED_PLACEMENT"]
+    assert sorted(e.robots[0][1] for e in calls) == [3, 4]
+    assert all(e.team == "yellow" for e in calls)
+    failed = [e for e in m.referee.events if e.type == "PLACEMENT_FAILED"]
+    assert len(failed) == 1 and failed[0].team == "blue"
+
+
+def test_a_ball_in_a_corner_is_placed_by_the_referee_not_by_a_team() -> None:
+    # as in tests/test_sim_referee.py: yellow pushes the ball over blue's goal line, a goal kick
+    # for blue, which places its balls itself; but the ball ends in the field's corner, where
+    # RULES.md §7 lets no robot place it: the simulator puts it on the spot, then the free kick
+    path = after(3.5, -4000.0, 2600.0, -2.0, 0.0, 4.7)
+    setup = SimSetup(
+        own=(RobotStart(0, -3000.0, -3500.0),),
+        opponents=(OpponentStart(3, -4000.0, 2600.0, math.pi, path),),
+        ball=(-4200.0, 2600.0),
+    )
+    m = Match(setup, "match.auto_placement=false")
+    m.run(3.0)
+    m.core.world.place_ball(-4200.0, 2600.0)  # the kick-off put it on the centre spot
+    m.run(12.0, until=lambda: m.referee.command == "STOP")
+    m.core.world.place_ball(-6550.0, 4750.0)  # rolled on into the corner
+    m.run(5.0, until=lambda: m.referee.command == "DIRECT_FREE_BLUE")
+    assert m.referee.command == "DIRECT_FREE_BLUE"
+    assert "BALL_PLACEMENT_BLUE" not in m.commands()
+    ball = m.core.ball_state()
+    assert ball is not None and (round(ball.x), round(ball.y)) == (-5000, 4300)

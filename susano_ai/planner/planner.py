@@ -306,10 +306,11 @@ def _opponent_bodies(world: WorldState, settings: PlannerSettings) -> list[Body]
 def _contested(
     obstacles: list[Obstacle], bx: float, by: float, settings: PlannerSettings
 ) -> tuple[list[Obstacle], list[Obstacle]]:
-    """The obstacles with the opponents within ``contest_range`` of the ball shrunk to
+    """The obstacles with the robots within ``contest_range`` of the ball shrunk to
     ``contest_clearance`` (R_CR; E_CR keeps its margin over it), and the obstacles other than
-    those: a robot handling the ball may come that close to them, and its target (the ball)
-    is not pushed out from them (the closing cap stops it at their circles)."""
+    those: a robot handling the ball may come that close to them (a teammate in its way at
+    the ball too), and its target (the ball) is not pushed out from them (the closing cap
+    stops it at their circles)."""
     c = settings.contest_clearance
     reach2 = settings.contest_range**2
     extra = settings.e_cr - settings.r_cr
@@ -317,7 +318,7 @@ def _contested(
     others: list[Obstacle] = []
     for ob in obstacles:
         ox, oy, r, _e, oid = ob
-        if 0 <= oid < OWN_ID_OFFSET and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
+        if oid >= 0 and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
             out.append((ox, oy, c, c + extra, oid))
         else:
             out.append(ob)

@@ -72,6 +72,9 @@ SKIP_PLACEMENT_DEFENSE_MM = 700.0
 LINE_MARGIN = 200.0
 DEFENSE_MARGIN = 1000.0
 MAX_PLACEMENT_FAILURES = 5
+# Robot placement's preconditions: a ball this near two walls lies in a corner; beyond the goal
+# line and within this of the goal's width, behind the goal (RULES.md §7).
+CORNER_MM = 300.0
 # No progress: the ball "stays" while it keeps within this of where the stall began (the real
 # game controller's tolerance, 0.1 m); a ball moved further starts a new stall from there.
 STALL_RADIUS_MM = 100.0
@@ -203,6 +206,7 @@ class _Placement:
     start_ns: int
     deadline_ns: int
     attempt: int  # 1: the free kick's team, 2: the other team after a failure
+    # since when each robot of the other team is in the way (-1: its stay has been called)
     inside_ns: dict[tuple[TeamColor, int], int] = field(default_factory=dict)
     interfered: bool = False
 
@@ -476,6 +480,23 @@ class MatchReferee:
             return f"DIRECT_FREE_{team}"
         return f"BALL_PLACEMENT_{team}"
 
+    def _placeable(self, core: SimulatorCore) -> bool:
+        """RULES.md §7's preconditions for robot placement: the ball is seen and lies neither
+        in a corner of the field (beyond both lines, or within ``CORNER_MM`` of two walls)
+        nor behind a goal (beyond the goal line within ``CORNER_MM`` of the goal's width)."""
+        ball = core.ball_state()
+        if ball is None:
+            return False
+        f = self.field
+        wall = f.outer_area()
+        x, y = abs(ball.x), abs(ball.y)
+        beyond_x, beyond_y = x > f.half_length, y > f.half_width
+        near_x = x > wall.x_max - CORNER_MM
+        near_y = y > wall.y_max - CORNER_MM
+        corner = (beyond_x and beyond_y) or (near_x and near_y)
+        behind_goal = beyond_x and y < f.goal_width / 2.0 + CORNER_MM
+        return not (corner or behind_goal)
+
     def _no_placement_needed(self, r: Restart, core: SimulatorCore) -> bool:
         ball = core.ball_state()
         if ball is None:
@@ -546,8 +567,12 @@ class MatchReferee:
         elif nxt == "FORCE_START":
             self._begin_play(RUNNING, t_ns, None, core)
             self._command("FORCE_START", t_ns, out)
-        elif nxt.startswith("BALL_PLACEMENT") and r.team is not None:
+        elif nxt.startswith("BALL_PLACEMENT") and r.team is not None and self._placeable(core):
             self._start_placement(r.team, r, 1, t_ns, core, out)
+        elif nxt.startswith("BALL_PLACEMENT") and r.team is not None:
+            # in a corner or behind a goal the rules let no robot place it: the referee does
+            self._teleport_ball(core, r.spot)
+            self._free_kick_start(r, t_ns, core, out)
         else:
             self._free_kick_start(r, t_ns, core, out)
 
@@ -702,8 +727,10 @@ class MatchReferee:
                 p.inside_ns.pop(key, None)
                 continue
             since = p.inside_ns.setdefault(key, t_ns)
-            if t_ns - since > s_to_ns(GRACE_S):
-                p.inside_ns[key] = t_ns  # again after another 2 s
+            if since >= 0 and t_ns - since > s_to_ns(GRACE_S):
+                # once per stay: again only after the robot has left the zone and come back
+                # (a robot parked in it would otherwise stretch the placement for ever)
+                p.inside_ns[key] = -1
                 p.deadline_ns += s_to_ns(PLACEMENT_EXTRA_S)
                 self.deadline_ns = p.deadline_ns
                 self._foul(

@@ -156,15 +156,15 @@ def pass_margin(
     px: np.ndarray,
     py: np.ndarray,
     opp: np.ndarray,
-    ball_speed: float,
+    ball_speed: float | np.ndarray,
     robot_speed: float,
     reach_mm: float,
     accel: float = 0.0,
 ) -> np.ndarray:
     """For each receiver point: the smallest lead (s) the ball, at an average ``ball_speed``
-    (m/s), has over the quickest opponent (at ``robot_speed``, reaching ``reach_mm`` around
-    it; with ``accel`` > 0 (m/s^2) starting from rest, else at full speed at once) at the
-    points of the line ball -> receiver. inf without opponents."""
+    (m/s; one per point, or one for all), has over the quickest opponent (at ``robot_speed``,
+    reaching ``reach_mm`` around it; with ``accel`` > 0 (m/s^2) starting from rest, else at
+    full speed at once) at the points of the line ball -> receiver. inf without opponents."""
     if opp.shape[0] == 0:
         return np.full(px.shape, np.inf)
     f = LINE_SHARES[:, None]

@@ -53,8 +53,7 @@ WAIT_MM = 900.0  # the attacker's distance from the ball while it may not play i
 NEAR_BALL_MM = 700.0  # nearer the ball than this (the rules' 590 plus margins), step out first
 SCORE_EVERY = 8  # ticks between two scorings of the supporter grid
 SHOT_AVERAGE = 0.9  # a shot's average speed on its way, as a share of its kick speed
-ALIGNED_COS = math.cos(0.5)  # a robot coming at the ball within this of the aim is lined up
-POKE_COS = 0.3  # a poke leads away from our goal: its cosine with the goal -> ball way
+COVER_MM = 1300.0  # the ball in our defense area: the attacker waits this far out from it
 
 
 @dataclass(frozen=True, slots=True)
@@ -195,7 +194,14 @@ class GameLayer:
         phase = self._phase_of(rid)[0]
         b = ctx.ball
         f = world.field
-        if state == "running" or (state in RESTARTS_OURS and state != "penalty_ours"):
+        area = f.own_penalty_area()
+        if state == "running" and area.contains(b.x, b.y):
+            # the keeper clears it (straight away from the goal): wait on that way, clear of
+            # the keeper, to receive the clearance
+            ux, uy = unit(b.x + f.half_length, b.y)
+            act = skills.receive(ctx, attacker, (b.x + ux * COVER_MM, b.y + uy * COVER_MM))
+            acts[rid] = Act(act.goal, "cover", act.phase, act.target)
+        elif state == "running" or (state in RESTARTS_OURS and state != "penalty_ours"):
             choice = self._choose(ctx, world, attacker, robots, roles)
             kicker = state in RESTARTS_OURS
             acts[rid] = skills.get_ball(
@@ -471,7 +477,14 @@ class GameLayer:
             px = np.array([self._spots[r.id][0] for r in mates])
             py = np.array([self._spots[r.id][1] for r in mates])
             reach = f.robot_radius + f.ball_radius
-            margin = pass_margin(b.x, b.y, px, py, opp, 2.0, s.robot_speed, reach)
+            # the ball's average speed on each pass's way: its kick and arrival speeds' mean
+            arrive = s.pass_arrival_speed
+            average = np.array([
+                (kick_speed_for(float(math.hypot(x - b.x, y - b.y)), arrive, s.ball_decel,
+                                s.max_kick_speed) + arrive) / 2.0
+                for x, y in zip(px.tolist(), py.tolist(), strict=True)
+            ])  # fmt: skip
+            margin = pass_margin(b.x, b.y, px, py, opp, average, s.robot_speed, reach)
             value = self._spot_values(mates)
             if value is None:
                 value = spot_scores(px, py, b.x, b.y, opp, f, s.robot_speed)
@@ -496,9 +509,6 @@ class GameLayer:
             return Choice("chip", aim, chip=chip, tolerance=0.1)
         if d_goal < s.shot_range_mm:  # pressed in range: the best chance there is
             return Choice("shot", (gx, gy), kick=s.shot_speed, tolerance=0.1)
-        poke = _poke(b, attacker, f, aim)
-        if poke is not None:
-            return Choice("poke", poke, kick=3.5, tolerance=0.25)
         return Choice("advance", aim, kick=3.5, tolerance=0.1)
 
     def _spot_values(self, mates: Sequence[RobotState]) -> np.ndarray | None:
@@ -530,23 +540,6 @@ class GameLayer:
         return chip_speed(
             first, length, angle, self._s.chip_clear_mm, self._s.max_kick_speed, f.robot_radius
         )
-
-
-def _poke(
-    ball: BallState, robot: RobotState, f: FieldGeometry, aim: tuple[float, float]
-) -> tuple[float, float] | None:
-    """Pressed, with the robot not behind the ball for ``aim`` (it would have to go round
-    while the opponents close in): the ball played on the way the robot comes at it, when that
-    way leads away from our goal (``POKE_COS``) and is no more than a right angle off ``aim``
-    (None otherwise)."""
-    ux, uy = unit(ball.x - robot.x, ball.y - robot.y)
-    ax, ay = unit(aim[0] - ball.x, aim[1] - ball.y)
-    if ux * ax + uy * ay > ALIGNED_COS or ux * ax + uy * ay < 0.0:
-        return None  # lined up already (the kick at aim is as quick), or a way back
-    gx, gy = unit(ball.x + f.half_length, ball.y)
-    if ux * gx + uy * gy < POKE_COS:
-        return None
-    return (ball.x + ux * 2000.0, ball.y + uy * 2000.0)
 
 
 def _away_from_ball(act: Act, ball: BallState, robot: RobotState, f: FieldGeometry) -> Act:

@@ -19,6 +19,7 @@ from ..constraints import surface_box
 from .geometry import intercept, unit, wrap
 
 BALL_MOVING = 0.3  # m/s: slower than this the ball counts as lying
+WALL_NEAR_MM = 200.0  # a ball this near a side of the placer's box lies by that wall
 
 
 @dataclass(frozen=True, slots=True)
@@ -306,10 +307,28 @@ def place(
     bx_, by_ = b.x - dx * (s.behind_mm + 60.0), b.y - dy * (s.behind_mm + 60.0)
     box = surface_box(ctx.field)
     if not (box.x_min <= bx_ <= box.x_max and box.y_min <= by_ <= box.y_max):
-        dx, dy = -dx, -dy  # from the spot's side, facing away from it: the ball is pulled
+        # no room behind it: fetch it from the field's side, facing the wall (straight at the
+        # wall it lies by, where the robot's mouth reaches it inside the box), then pull it
+        wx = _wall_side(b.x, box.x_min, box.x_max)
+        wy = _wall_side(b.y, box.y_min, box.y_max)
+        dx, dy = unit(wx, wy) if wx or wy else (-dx, -dy)
     aim = (b.x + dx * 1000.0, b.y + dy * 1000.0)
     act = get_ball(ctx, robot, aim, phase, keeper=True)
-    if act.phase == "push" and holds_ball(ctx, robot, 25.0):
+    # pulling the ball back starts only with the ball right at the mouth (the dribbler has it):
+    # by a wall the robot creeps in the last millimetres, and a pull begun short of the ball
+    # leaves it there
+    pull = dx * (spot[0] - b.x) + dy * (spot[1] - b.y) < 0.0
+    if act.phase == "push" and holds_ball(ctx, robot, 5.0 if pull else 25.0):
         return Act(act.goal, "place", "carry", spot)
     goal = Goal(act.goal.x, act.goal.y, act.goal.theta, True, True, dribbler=act.goal.dribbler)
     return Act(goal, "place", act.phase, spot)
+
+
+def _wall_side(v: float, lo: float, hi: float) -> float:
+    """+1 or -1: ``v`` (the ball's coordinate) lies within ``WALL_NEAR_MM`` of the box's upper
+    or lower side, 0: of neither."""
+    if v > hi - WALL_NEAR_MM:
+        return 1.0
+    if v < lo + WALL_NEAR_MM:
+        return -1.0
+    return 0.0
