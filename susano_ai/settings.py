@@ -242,8 +242,11 @@ class PlannerSettings:
     crash_speed: float = rng(1.2, 0.0, 1.5)
     crash_range: float = rng(600.0, 0.0, 5000.0)
     # Paper mode too: the same crash-rule cap against the opponents (crash_speed, crash_range,
-    # improved_decel), clamping the speed at once like the closing cap.
-    paper_crash_cap: bool = True
+    # improved_decel), clamping the speed at once like the closing cap. On in matches (the
+    # match profile, sim --match, bench match): it brakes for any opponent closing in, which
+    # among scripted robots that never give way (bench planner's moving-crowd-eleven) can stop
+    # a robot in a mover's way.
+    paper_crash_cap: bool = False
     # Improved mode: a teammate's track is swept at most this far ahead (s): they re-plan too.
     team_horizon_s: float = rng(0.5, 0.0, 5.0)
 

@@ -167,6 +167,7 @@ def _config(args: argparse.Namespace, seed: int, color: TeamColor) -> Config:
         "team.keeper_id=0",
         "recording.enabled=false",
         "match.auto_placement=false",
+        "planner.paper_crash_cap=true",  # as config/match.toml: a match plays by the crash rule
     ]
     if args.robots is not None:
         mine.append(f"sim.robots_per_team={args.robots}")

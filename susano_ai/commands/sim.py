@@ -327,6 +327,7 @@ def _match_overrides(args: argparse.Namespace) -> None:
     args.overrides = [
         "referee.enabled=true",
         'goals.source="play"',  # the game layer plays (a --set goals.source=... still wins)
+        "planner.paper_crash_cap=true",  # as config/match.toml: a match plays by the crash rule
         f"match.half_s={half}",
         "match.half_time_s=0",
         *args.overrides,
