@@ -129,18 +129,25 @@ def test_a_ball_out_over_the_touch_line_is_a_free_kick_for_the_other_team() -> N
     assert stop.next_command == "DIRECT_FREE_BLUE"
 
 
-def test_a_ball_out_over_our_goal_line_by_them_is_our_goal_kick_placed_by_us() -> None:
-    # Pushed over blue's goal line beside the goal: yellow touched it last, so a goal kick for
-    # blue 1 m from its goal line, 200 mm from the touch line; blue places it (no auto placement).
+def pushed_over_blue_goal_line(*overrides: str, also: tuple[OpponentStart, ...] = ()) -> Match:
+    """Yellow 3 (and the robots ``also``) ready to push the ball over blue's goal line beside
+    the goal after the kick-off (blue places its balls itself); the match 3 s in."""
     path = after(3.5, -4000.0, 2600.0, -2.0, 0.0, 4.7)
     setup = SimSetup(
         own=(RobotStart(0, -3000.0, -3500.0),),
-        opponents=(OpponentStart(3, -4000.0, 2600.0, math.pi, path),),
+        opponents=(OpponentStart(3, -4000.0, 2600.0, math.pi, path), *also),
         ball=(-4200.0, 2600.0),
     )
-    m = Match(setup, "match.auto_placement=false")
+    m = Match(setup, "match.auto_placement=false", *overrides)
     m.run(3.0)
     m.core.world.place_ball(-4200.0, 2600.0)  # the kick-off put it on the centre spot
+    return m
+
+
+def test_a_ball_out_over_our_goal_line_by_them_is_our_goal_kick_placed_by_us() -> None:
+    # Pushed over blue's goal line beside the goal: yellow touched it last, so a goal kick for
+    # blue 1 m from its goal line, 200 mm from the touch line; blue places it (no auto placement).
+    m = pushed_over_blue_goal_line()
     m.run(12.0, until=lambda: m.referee.command == "BALL_PLACEMENT_BLUE")
     placement = m.states[-1]
     assert placement.command == "BALL_PLACEMENT_BLUE"

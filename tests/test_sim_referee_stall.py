@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from test_sim_referee import Match, after
+from test_sim_referee import Match, after, pushed_over_blue_goal_line
 
 from susano_ai.sim.referee import MatchEvent
 from susano_ai.sim.setup import OpponentStart, RobotStart, SimSetup
@@ -185,18 +185,8 @@ def test_a_robot_parked_in_the_placement_way_stretches_the_placement_once() -> N
     # in the way from the ball to the spot. Each stay is called once (+10 s), so the placement
     # nobody makes fails at 3 + 2 x 10 s (it once stretched the placement by 10 s every 2 s,
     # for ever)
-    path = after(3.5, -4000.0, 2600.0, -2.0, 0.0, 4.7)
-    setup = SimSetup(
-        own=(RobotStart(0, -3000.0, -3500.0),),
-        opponents=(
-            OpponentStart(3, -4000.0, 2600.0, math.pi, path),
-            OpponentStart(4, -5500.0, 3500.0, math.pi),
-        ),
-        ball=(-4200.0, 2600.0),
-    )
-    m = Match(setup, "match.auto_placement=false", "match.placement_timeout_s=3")
-    m.run(3.0)
-    m.core.world.place_ball(-4200.0, 2600.0)  # the kick-off put it on the centre spot
+    parked = OpponentStart(4, -5500.0, 3500.0, math.pi)
+    m = pushed_over_blue_goal_line("match.placement_timeout_s=3", also=(parked,))
     m.run(12.0, until=lambda: m.referee.command == "BALL_PLACEMENT_BLUE")
     assert m.referee.command == "BALL_PLACEMENT_BLUE"
     start = m.core.t_ns
@@ -214,15 +204,7 @@ def test_a_ball_in_a_corner_is_placed_by_the_referee_not_by_a_team() -> None:
     # as in tests/test_sim_referee.py: yellow pushes the ball over blue's goal line, a goal kick
     # for blue, which places its balls itself; but the ball ends in the field's corner, where
     # RULES.md §7 lets no robot place it: the simulator puts it on the spot, then the free kick
-    path = after(3.5, -4000.0, 2600.0, -2.0, 0.0, 4.7)
-    setup = SimSetup(
-        own=(RobotStart(0, -3000.0, -3500.0),),
-        opponents=(OpponentStart(3, -4000.0, 2600.0, math.pi, path),),
-        ball=(-4200.0, 2600.0),
-    )
-    m = Match(setup, "match.auto_placement=false")
-    m.run(3.0)
-    m.core.world.place_ball(-4200.0, 2600.0)  # the kick-off put it on the centre spot
+    m = pushed_over_blue_goal_line()
     m.run(12.0, until=lambda: m.referee.command == "STOP")
     m.core.world.place_ball(-6550.0, 4750.0)  # rolled on into the corner
     m.run(5.0, until=lambda: m.referee.command == "DIRECT_FREE_BLUE")
