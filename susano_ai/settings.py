@@ -404,6 +404,9 @@ class PlaySettings:
     keeper_arc_mm: float = rng(500.0, 100.0, 2000.0)
     # Speed a pass should have when it reaches the receiver (m/s).
     pass_arrival_speed: float = rng(2.5, 0.3, 5.0)
+    # With nobody near and no shot or pass open the attacker pushes the ball on with soft kicks
+    # of this speed and follows it (m/s; the rules limit dribbling to 1 m).
+    dribble_kick_speed: float = rng(1.5, 0.1, 6.5)
     # Kick speed of a shot (m/s): the rules allow 6.5 m/s; keep a margin below it.
     shot_speed: float = rng(6.0, 1.0, 6.5)
     # The hardest kick the layer ever asks for (m/s); a pass needing more is not played.
@@ -599,6 +602,10 @@ class RulesSettings:
     # Robots above the referee's max_allowed_bots leave the field at the halfway line: which
     # ones. highest_ids: the highest ids first; lowest_ids: the lowest first (never the keeper).
     excess_robots: Literal["highest_ids", "lowest_ids"] = "highest_ids"
+    # In a STOP and before their free kick the 500 mm keep-out around the ball also covers the
+    # way a rolling ball goes in this long (s; rolling at play.ball_decel): a robot in its way
+    # steps aside at once instead of racing it. 0: the ball's position only.
+    ball_path_s: float = rng(1.5, 0.0, 10.0)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from susano_ai.sim.core import SimulatorCore
 from susano_ai.sim.setup import RobotStart, SimSetup
 from susano_ai.tick.core import TickCore, TickInputs
 from susano_ai.tick.goals import ControlCommand
+from susano_ai.tick.record import RobotIntent
 
 
 @pytest.mark.parametrize("link", ["xbee", "sim"])
@@ -98,7 +99,7 @@ def test_bench_match_plays_half_a_minute_and_reports_every_number(
     (run,) = report["runs"]
     for key in (
         "goals_for", "goals_against", "fouls_for", "fouls_against", "at_fault_crashes",
-        "defense_area_fouls", "stop_fouls", "shots", "shots_on_target", "passes",
+        "defense_area_fouls", "stop_fouls", "shots", "shots_on_target", "kicks", "passes",
         "passes_completed", "placements", "placements_ok", "placement_time_s_mean",
         "possession", "tick_us_p99",
     ):  # fmt: skip
@@ -107,3 +108,23 @@ def test_bench_match_plays_half_a_minute_and_reports_every_number(
     assert run["sim_time_s"] >= 30.0  # the clock runs only while the ball is in play
     assert run["tick_us_p99"] > 0.0
     assert report["total"]["wins"] + report["total"]["draws"] + report["total"]["losses"] == 1
+
+
+def test_a_pass_is_a_kick_the_game_layer_meant_as_one() -> None:
+    # blue has a game layer: its keeper's clearance and a dribbling push are kicks but no
+    # passes, its attacker's pass is one; yellow (the baseline) has none: a kick that is not a
+    # shot counts as a pass. Kicks toward the goal near the posts are shots for both.
+    stats = bench_match.KickStats(6000.0, 900.0, {"blue": 6000.0, "yellow": -6000.0})
+    stats.note("blue", [intent(0, "keeper"), intent(3, "dribble"), intent(4, "pass")])
+    stats._kick(("blue", 0), -5000.0, 0.0, 4.0, 3.0)  # clearance
+    stats._kick(("blue", 3), 0.0, 0.0, 0.0, 1.5)  # push across: not toward the goal
+    stats._kick(("blue", 4), 0.0, 0.0, 1.0, 2.0)  # the pass
+    stats._kick(("blue", 3), 3000.0, 0.0, 2.0, 0.0)  # toward the goal: a shot, whoever
+    stats._kick(("yellow", 1), 0.0, 0.0, 0.0, -3.0)  # the baseline's kick, not a shot
+    assert stats.kicks == {"blue": 4, "yellow": 1}
+    assert stats.passes == {"blue": 1, "yellow": 1}
+    assert stats.shots == {"blue": 1}
+
+
+def intent(rid: int, skill: str) -> RobotIntent:
+    return RobotIntent(rid, "attacker", skill, "push", 0.0, 0.0)

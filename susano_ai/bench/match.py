@@ -12,10 +12,13 @@ simulated time.
 Reported per seed and in total: goals_for, goals_against, fouls_for / fouls_against by type,
 at_fault_crashes, defense_area_fouls, stop_fouls, shots, shots_on_target, passes,
 passes_completed, placements, placements_ok, placement_time_s_mean, possession (our share of
-the time the ball is in play, by last touch) and tick_us_p99 (our tick's compute time). Shots
-and passes come from the kicks the physics makes: a kick toward the opponent goal line within
-1 m of a post is a shot (on target between the posts), any other kick a pass, completed when the
-next robot to touch the ball is a team mate.
+the time the ball is in play, by last touch) and tick_us_p99 (our tick's compute time), with
+kicks (every kick the physics made while the ball was in play). Shots come from the kicks: a
+kick toward the opponent goal line within 1 m of a post is a shot (on target between the
+posts). A pass is a kick the kicker's game layer meant as one (the kicking robot's intent in its
+last tick was the skill ``pass``: not a clearance, a dribbling push or an advance); for a team
+without a game layer (the baseline) any kick that is not a shot. A pass is completed when the
+next robot to touch the ball is a team mate; a pass that goes out of play first is not.
 """
 
 from __future__ import annotations
@@ -41,11 +44,13 @@ from ..sim.core import SimulatorCore
 from ..sim.referee import CRASHES, DEFENSE_AREA_FOULS, PLAYING, STOP_FOULS, MatchReferee
 from ..stats import percentile
 from ..tick.core import TickCore, TickInputs
+from ..tick.record import RobotIntent
 from ..units import ms_to_ns, s_to_ns
 
 OWN: TeamColor = "blue"
 OPP: TeamColor = "yellow"
 SHOT_WIDE_MM = 1000.0  # a kick toward the goal line within this of a post is a shot
+PASS_SKILL = "pass"  # the game layer's name of a kick meant for a team mate (docs/play.md)
 SENDER_SIM = "127.0.0.1:10006"
 SENDER_GC = "127.0.0.1:10003"
 
@@ -59,6 +64,7 @@ COUNTED = (
     "stop_fouls",
     "shots",
     "shots_on_target",
+    "kicks",
     "passes",
     "passes_completed",
     "placements",
@@ -101,11 +107,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 @dataclass
 class KickStats:
-    """Shots, passes and possession of both teams, from the physics' kicks and touches."""
+    """Shots, passes and possession of both teams, from the physics' kicks and touches (and,
+    for a team with a game layer, the skill each robot had in its last tick: ``note``)."""
 
     field_half_length: float
     goal_half_width: float
     attacks: dict[TeamColor, float]  # x of the goal line each team attacks
+    skills: dict[TeamColor, dict[int, str]] = field(default_factory=dict)  # layered teams
+    kicks: Counter[str] = field(default_factory=Counter)
     shots: Counter[str] = field(default_factory=Counter)
     on_target: Counter[str] = field(default_factory=Counter)
     passes: Counter[str] = field(default_factory=Counter)
@@ -137,8 +146,13 @@ class KickStats:
         elif self._last_team is not None:
             self.possession_ns[self._last_team] += dt_ns
 
+    def note(self, team: TeamColor, intents: typing.Iterable[RobotIntent]) -> None:
+        """The skills of a team with a game layer, from its last tick's intents."""
+        self.skills[team] = {i.robot_id: i.skill for i in intents}
+
     def _kick(self, who: tuple[TeamColor, int], x: float, y: float, vx: float, vy: float) -> None:
         team = who[0]
+        self.kicks[team] += 1
         gx = self.attacks[team]
         toward = vx * gx > 0.0
         if toward and abs(vx) > 1e-6:
@@ -148,6 +162,10 @@ class KickStats:
                 self.on_target[team] += abs(y_cross) <= self.goal_half_width
                 self._pass_from = None
                 return
+        skills = self.skills.get(team)
+        if skills is not None and skills.get(who[1]) != PASS_SKILL:
+            self._pass_from = None  # a clearance, a push or an advance: not a pass
+            return
         self.passes[team] += 1
         self._pass_from = who
 
@@ -207,6 +225,8 @@ def play_match(args: argparse.Namespace, seed: int) -> dict[str, Any]:
     next_tick = 0
     tick_ns: list[int] = []
     teams = [ours] + ([theirs] if theirs is not None else [])
+    layered = {OWN: ours.core.layer is not None}
+    layered[OPP] = theirs is not None and theirs.core.layer is not None
     t_wall = time.perf_counter()
     while not referee.finished and core.t_ns < limit_ns:
         core.step()
@@ -223,10 +243,14 @@ def play_match(args: argparse.Namespace, seed: int) -> dict[str, Any]:
         p0 = time.perf_counter_ns()
         out = _tick(ours, t)
         tick_ns.append(time.perf_counter_ns() - p0)
+        if layered[OWN]:
+            stats.note(OWN, out.intents)
         for frame in out.frames:
             core.receive_radio(frame)
         if theirs is not None:
             other = _tick(theirs, t)
+            if layered[OPP]:
+                stats.note(OPP, other.intents)
             core.handle_robot_control(OPP, robot_control(other.commands, cfg.radio))
         elif baseline is not None:
             taker = referee.restart.team if referee.restart is not None else None
@@ -266,6 +290,7 @@ def _report(
         "stop_fouls": sum(n for k, n in us.by_type.items() if k in STOP_FOULS),
         "shots": stats.shots[OWN],
         "shots_on_target": stats.on_target[OWN],
+        "kicks": stats.kicks[OWN],
         "passes": stats.passes[OWN],
         "passes_completed": stats.completed[OWN],
         "placements": us.placements,
@@ -276,6 +301,7 @@ def _report(
         "opponent": {
             "shots": stats.shots[OPP],
             "shots_on_target": stats.on_target[OPP],
+            "kicks": stats.kicks[OPP],
             "passes": stats.passes[OPP],
             "passes_completed": stats.completed[OPP],
             "at_fault_crashes": sum(n for k, n in them.by_type.items() if k in CRASHES),
@@ -386,6 +412,7 @@ def _print_table(summary: dict[str, Any]) -> None:
         "stop",
         "shots",
         "onT",
+        "kicks",
         "pass",
         "passOK",
         "plc",

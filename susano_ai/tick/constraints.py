@@ -32,6 +32,7 @@ STOP_BALL_MM = 500.0
 DEFENSE_AREA_MM = 200.0
 PENALTY_BEHIND_MM = 1000.0
 NO_TOUCH_MM = 50.0  # a kicker waiting for NORMAL_START keeps this much air to the ball
+BALL_STILL_MM = 50.0  # a ball whose way ahead is shorter than this counts as lying still
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,10 +122,12 @@ def constraints_for(
     field: FieldGeometry,
     rules: RulesSettings,
     stop_speed: float,
+    ball_to: tuple[float, float] | None = None,
 ) -> Constraints:
     """The constraints of one robot. ``kicker``: the goal source names this robot as the one
     that takes our restart (kick-off, free kick, penalty, ball placement). ``excess_rank``: its
-    rank among our robots above ``max_allowed_bots`` (None: it may play)."""
+    rank among our robots above ``max_allowed_bots`` (None: it may play). ``ball_to``: where a
+    rolling ball will be (:func:`ball_path_end`); the STOP distance covers its way there."""
     rr, m = field.robot_radius, rules.margin_mm
     keeper = robot_id == game.keeper_id
     names: list[str] = []
@@ -146,7 +149,11 @@ def constraints_for(
         cap = stop_speed
         names.append("stop_speed")
     if ball is not None and (stopped or state == "free_kick_theirs"):
-        out.append(Disc("ball_500", ball[0], ball[1], STOP_BALL_MM + rr + m))
+        r = STOP_BALL_MM + rr + m
+        if ball_to is None:
+            out.append(Disc("ball_500", ball[0], ball[1], r))
+        else:
+            out.append(Capsule("ball_500", ball[0], ball[1], ball_to[0], ball_to[1], r))
     if stopped or state in ("free_kick_theirs", "free_kick_ours"):
         opp_mm = DEFENSE_AREA_MM + rr + m
         names.append("opponent_area_200")
@@ -200,6 +207,20 @@ def constraints_for(
         escape_margin=m,
         may_touch_ball=touch,
     )
+
+
+def ball_path_end(
+    ball: tuple[float, float], v: tuple[float, float], horizon_s: float, decel: float
+) -> tuple[float, float] | None:
+    """Where a ball at ``ball`` (mm) rolling at ``v`` (m/s), slowing at ``decel`` (m/s^2), is
+    after ``horizon_s`` (or where it rests, if sooner); None when that is within
+    ``BALL_STILL_MM`` of where it lies (a ball at rest keeps the plain disc)."""
+    speed = math.hypot(v[0], v[1])
+    t = horizon_s if decel <= 0.0 else min(horizon_s, speed / decel)
+    d = (speed * t - 0.5 * decel * t * t) * 1e3
+    if d < BALL_STILL_MM:
+        return None
+    return ball[0] + v[0] / speed * d, ball[1] + v[1] / speed * d
 
 
 def _may_touch(state: str, in_play: bool, kicker: bool) -> bool:

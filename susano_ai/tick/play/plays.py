@@ -48,7 +48,6 @@ KICKOFF_STATES = (
 # the states where the rules keep our robots 500 mm from the ball (the ball not in play yet)
 KEEP_AWAY_STATES = ("stop", "timeout", "free_kick_theirs")
 SPREAD_MM = 1200.0  # supporter spots at least this far apart
-DRIBBLE_KICK = 1.5  # m/s: the soft kick that pushes the ball on (no dribbling over 1 m)
 WAIT_MM = 900.0  # the attacker's distance from the ball while it may not play it
 NEAR_BALL_MM = 700.0  # nearer the ball than this (the rules' 590 plus margins), step out first
 SCORE_EVERY = 8  # ticks between two scorings of the supporter grid
@@ -503,7 +502,7 @@ class GameLayer:
         )
         if not pressed:
             # nobody near: push it on with soft kicks until a shot or a pass opens
-            return Choice("dribble", aim, kick=DRIBBLE_KICK, tolerance=0.15)
+            return Choice("dribble", aim, kick=s.dribble_kick_speed, tolerance=0.15)
         chip = self._chip(ctx, world, aim)
         if chip is not None:
             return Choice("chip", aim, chip=chip, tolerance=0.1)
