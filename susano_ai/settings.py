@@ -602,10 +602,6 @@ class RulesSettings:
     # Robots above the referee's max_allowed_bots leave the field at the halfway line: which
     # ones. highest_ids: the highest ids first; lowest_ids: the lowest first (never the keeper).
     excess_robots: Literal["highest_ids", "lowest_ids"] = "highest_ids"
-    # In a STOP and before their free kick the 500 mm keep-out around the ball also covers the
-    # way a rolling ball goes in this long (s; rolling at play.ball_decel): a robot in its way
-    # steps aside at once instead of racing it. 0: the ball's position only.
-    ball_path_s: float = rng(1.5, 0.0, 10.0)
 
 
 @dataclass(frozen=True)

@@ -272,21 +272,19 @@ def test_in_stop_a_robot_by_the_ball_steps_out_and_keeps_the_rules_distance() ->
         assert closest > 590.0, (ball, start, closest)
 
 
-@pytest.mark.parametrize("path_s", [None, 0.0])
-def test_in_stop_a_robot_in_a_rolling_balls_way_steps_aside(path_s: float | None) -> None:
+@pytest.mark.parametrize("speed", [1.2, 1.6])
+def test_in_stop_a_robot_a_rolling_ball_comes_at_gets_out_of_its_way(speed: float) -> None:
     # STOP; the robot waits 900 mm from the ball on its way to our goal, and the ball rolls at
-    # it at 1.2 m/s (it rests 2 m on). The rules' keep-out covers the ball's way
-    # (rules.ball_path_s): the robot steps aside at once and is never within 500 mm of the
-    # ball (590 between centres) after the referee's 2 s of grace. With the disc round the
-    # ball alone (ball_path_s = 0) it backs away along the ball's way and is caught.
-    extra = () if path_s is None else (f"rules.ball_path_s={path_s}",)
+    # it. A robot the ball comes within the rules' distance of leaves the keep-out disc at
+    # speed (its goal is set 300 mm past the edge: one on the edge had the planner crawl out
+    # at a few cm/s, and the ball caught it): after the referee's 2 s of grace it is never
+    # within 500 mm of the ball (590 between centres).
     loop = Loop(
         SimSetup(own=(RobotStart(1, 1100.0, 300.0, 0.0),), ball=(2000.0, 300.0)),
         "referee.enabled=true",
-        *extra,
     )
     loop.run(1.5, referee=_stop_referee)  # the robot takes its waiting spot
-    loop.sim.world.place_ball(2000.0, 300.0, -1.2, 0.0, roll=True)
+    loop.sim.world.place_ball(2000.0, 300.0, -speed, 0.0, roll=True)
     t_stop = loop.t
     closest = math.inf
 
@@ -300,7 +298,4 @@ def test_in_stop_a_robot_in_a_rolling_balls_way_steps_aside(path_s: float | None
         return False
 
     loop.run(4.0, watch, referee=_stop_referee)
-    if path_s is None:
-        assert closest > 590.0, closest
-    else:
-        assert closest < 590.0, closest  # the case the rule's path is for
+    assert closest > 590.0, closest

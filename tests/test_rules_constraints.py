@@ -13,7 +13,6 @@ from susano_ai.referee import decode_referee, encode_referee
 from susano_ai.settings import RulesSettings
 from susano_ai.tick.constraints import (
     Constraints,
-    ball_path_end,
     constraints_for,
     excess_ranks,
     legal_goal,
@@ -125,22 +124,13 @@ def test_stop_keeps_500_mm_plus_radius_and_margin_from_the_ball() -> None:
     assert math.hypot(x - 1000.0, y) >= 500.0 + RR + RULES.margin_mm
 
 
-def test_in_stop_the_keep_out_covers_a_rolling_balls_way() -> None:
-    # 1 m/s along -x, slowing at 0.35 m/s^2, 1.5 s ahead: 1.5 - 0.39 = 1.106 m on
-    end = ball_path_end((1000.0, 0.0), (-1.0, 0.0), 1.5, 0.35)
-    assert end is not None and math.isclose(end[0], 1000.0 - 1106.25) and end[1] == 0.0
-    # a slow ball rests within 50 mm: the plain disc; a horizon past the rest point stops there
-    assert ball_path_end((0.0, 0.0), (0.1, 0.0), 1.5, 0.35) is None
-    far = ball_path_end((0.0, 0.0), (0.0, 0.7), 10.0, 0.35)
-    assert far is not None and math.isclose(far[1], 700.0)
-    game = GameState("stop", keeper_id=0)
-    c = constraints_for(
-        game, 3, kicker=False, excess_rank=None, ball=(1000.0, 0.0), field=FIELD, rules=RULES,
-        stop_speed=1.4, ball_to=end,
-    )  # fmt: skip
-    # a goal on the ball's way 800 mm ahead of it is moved off the way, not along it
-    x, y = legal_goal((200.0, 0.0), (200.0, 0.0), c, FIELD)  # type: ignore[misc]
-    assert abs(y) >= 500.0 + RR + RULES.margin_mm and "ball_500" not in violated(x, y, c, None)
+def test_a_robot_inside_the_stop_disc_leaves_it_straight_out_and_well_past_its_edge() -> None:
+    # the robot 400 mm from the ball: out by the shortest way (radially), to a goal 300 mm past
+    # the disc's edge, so the planner's distance cap does not make it crawl out
+    c = _c("stop", ball=(1000.0, 0.0))
+    r = 500.0 + RR + RULES.margin_mm
+    x, y = legal_goal((-3000.0, 0.0), (1000.0, 400.0), c, FIELD)  # type: ignore[misc]
+    assert math.isclose(x, 1000.0, abs_tol=1e-6) and r + 290.0 < y < r + 310.0
 
 
 def test_their_kickoff_own_half_outside_circle_ours_lets_the_kicker_in() -> None:

@@ -32,7 +32,7 @@ STOP_BALL_MM = 500.0
 DEFENSE_AREA_MM = 200.0
 PENALTY_BEHIND_MM = 1000.0
 NO_TOUCH_MM = 50.0  # a kicker waiting for NORMAL_START keeps this much air to the ball
-BALL_STILL_MM = 50.0  # a ball whose way ahead is shorter than this counts as lying still
+ESCAPE_ON_MM = 300.0  # a robot leaving a keep-out shape aims this far past its edge
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,12 +122,10 @@ def constraints_for(
     field: FieldGeometry,
     rules: RulesSettings,
     stop_speed: float,
-    ball_to: tuple[float, float] | None = None,
 ) -> Constraints:
     """The constraints of one robot. ``kicker``: the goal source names this robot as the one
     that takes our restart (kick-off, free kick, penalty, ball placement). ``excess_rank``: its
-    rank among our robots above ``max_allowed_bots`` (None: it may play). ``ball_to``: where a
-    rolling ball will be (:func:`ball_path_end`); the STOP distance covers its way there."""
+    rank among our robots above ``max_allowed_bots`` (None: it may play)."""
     rr, m = field.robot_radius, rules.margin_mm
     keeper = robot_id == game.keeper_id
     names: list[str] = []
@@ -149,11 +147,7 @@ def constraints_for(
         cap = stop_speed
         names.append("stop_speed")
     if ball is not None and (stopped or state == "free_kick_theirs"):
-        r = STOP_BALL_MM + rr + m
-        if ball_to is None:
-            out.append(Disc("ball_500", ball[0], ball[1], r))
-        else:
-            out.append(Capsule("ball_500", ball[0], ball[1], ball_to[0], ball_to[1], r))
+        out.append(Disc("ball_500", ball[0], ball[1], STOP_BALL_MM + rr + m))
     if stopped or state in ("free_kick_theirs", "free_kick_ours"):
         opp_mm = DEFENSE_AREA_MM + rr + m
         names.append("opponent_area_200")
@@ -207,20 +201,6 @@ def constraints_for(
         escape_margin=m,
         may_touch_ball=touch,
     )
-
-
-def ball_path_end(
-    ball: tuple[float, float], v: tuple[float, float], horizon_s: float, decel: float
-) -> tuple[float, float] | None:
-    """Where a ball at ``ball`` (mm) rolling at ``v`` (m/s), slowing at ``decel`` (m/s^2), is
-    after ``horizon_s`` (or where it rests, if sooner); None when that is within
-    ``BALL_STILL_MM`` of where it lies (a ball at rest keeps the plain disc)."""
-    speed = math.hypot(v[0], v[1])
-    t = horizon_s if decel <= 0.0 else min(horizon_s, speed / decel)
-    d = (speed * t - 0.5 * decel * t * t) * 1e3
-    if d < BALL_STILL_MM:
-        return None
-    return ball[0] + v[0] / speed * d, ball[1] + v[1] / speed * d
 
 
 def _may_touch(state: str, in_play: bool, kicker: bool) -> bool:
@@ -406,10 +386,27 @@ def legal_goal(
         goal = c.goal_override
     rx, ry = robot
     d = c.escape_margin
-    for s in c.keep_out:
-        if _inside_shrunk(s, d, rx, ry):
-            goal = robot  # leave first: the nearest legal point to where it stands
-            break
+    escape = any(_inside_shrunk(s, d, rx, ry) for s in c.keep_out)
+    if escape:
+        goal = robot  # leave first: the nearest legal point to where it stands
+    best = _nearest_legal(goal, c, fbox)
+    if escape and best is not None:
+        # that point lies just past the shape's edge: a goal so near would have the planner
+        # crawl out (its speed cap falls with the distance to the goal); the same way on, a
+        # little further, if that is legal too
+        ux, uy = best[0] - rx, best[1] - ry
+        n = math.hypot(ux, uy)
+        if n > EPS:
+            far = (best[0] + ux / n * ESCAPE_ON_MM, best[1] + uy / n * ESCAPE_ON_MM)
+            if not violated(*far, c, fbox):
+                return far
+    return best
+
+
+def _nearest_legal(
+    goal: tuple[float, float], c: Constraints, fbox: Box | None
+) -> tuple[float, float] | None:
+    """``goal`` if it breaks nothing, else the nearest point that breaks nothing (None: none)."""
     bad = violated(*goal, c, fbox)
     if not bad:
         return goal

@@ -37,10 +37,8 @@ from ..units import ms_to_ns
 from ..world import RobotState, WorldState
 from .constraints import (
     Box,
-    Capsule,
     Constraints,
     Disc,
-    ball_path_end,
     capsule_discs,
     constraints_for,
     excess_ranks,
@@ -399,11 +397,6 @@ class TickCore:
             goals = self._play_goals(world, game, stale, ids, goals, stage, errors)
         kicker = _kicker(goals, game, ball)
         rules = self._cfg.rules
-        ball_to = None
-        moving = b is not None and math.isfinite(b.vx) and math.isfinite(b.vy)
-        if b is not None and ball is not None and moving and rules.ball_path_s > 0.0:
-            v = (b.vx, b.vy)
-            ball_to = ball_path_end(ball, v, rules.ball_path_s, self._cfg.play.ball_decel)
         ranks = excess_ranks(ids, game.keeper_id, game.max_allowed_bots, rules.excess_robots)
         decisions: list[Decision] = []
         commands: dict[int, RobotCommand] = {}
@@ -429,7 +422,6 @@ class TickCore:
                     field=f,
                     rules=rules,
                     stop_speed=self._cfg.safety.stop_speed,
-                    ball_to=ball_to,
                 )
             active[robot.id] = c.names
             goal = goals.get(robot.id)
@@ -535,10 +527,6 @@ class TickCore:
                     avoid_ball = s.r - f.robot_radius
                 else:
                     discs.append((s.x, s.y, s.r))
-            elif isinstance(s, Capsule) and s.name == "ball_500":
-                # the ball where it lies, and the way it rolls as a chain beyond it
-                avoid_ball = s.r - f.robot_radius
-                discs += capsule_discs(s)[1:]
             elif not isinstance(s, Box):
                 discs += capsule_discs(s)
         return Limits(
