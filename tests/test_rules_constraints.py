@@ -89,6 +89,21 @@ def test_free_kick_in_play_after_the_division_timer() -> None:
         assert g.update(ref, _world((1000, 0)), "negative", t).state == "running"  # type: ignore[arg-type]
 
 
+def test_a_free_kick_follows_the_controllers_timer_when_it_sends_one() -> None:
+    # the controller's time left (current_action_time_remaining) rules over our own 5 s: a
+    # defender too close restarts it, and the ball is not in play at 5 s then
+    g = GameTracker("blue", 0, RulesSettings(), referee_enabled=True, referee_timeout_s=99)
+    at = _world((1000, 0))
+    s = 1_000_000_000
+    ref = _referee("DIRECT_FREE_YELLOW", 1, 0, current_action_time_remaining_us=5_000_000)
+    assert g.update(ref, at, "negative", 0).state == "free_kick_theirs"  # type: ignore[arg-type]
+    # at 3 s the timer restarted: 5 s left again, in a packet received then
+    ref = _referee("DIRECT_FREE_YELLOW", 1, 3 * s, current_action_time_remaining_us=5_000_000)
+    assert g.update(ref, at, "negative", 3 * s).state == "free_kick_theirs"  # type: ignore[arg-type]
+    assert g.update(ref, at, "negative", round(5.5 * s)).state == "free_kick_theirs"  # type: ignore[arg-type]
+    assert g.update(ref, at, "negative", round(8.1 * s)).state == "running"  # type: ignore[arg-type]
+
+
 def test_the_referees_goalkeeper_and_our_colour() -> None:
     g = GameTracker("yellow", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
     ref = _referee("PREPARE_PENALTY_YELLOW", 1, 0, yellow_goalkeeper=4, blue_goalkeeper=2)

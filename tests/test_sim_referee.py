@@ -129,6 +129,23 @@ def test_a_ball_out_over_the_touch_line_is_a_free_kick_for_the_other_team() -> N
     assert stop.next_command == "DIRECT_FREE_BLUE"
 
 
+def test_a_ball_pushed_off_the_spot_the_simulator_put_it_on_is_put_back_for_the_kick() -> None:
+    # as above; in the STOP a robot shoves the ball from the spot to the wall: when the free
+    # kick starts, the ball is on the spot again (it was left by the wall, where nobody could
+    # take the kick, and the defenders' too-close fouls restarted the kicker's timer for ever)
+    path = after(GO_S, 0.0, -400.0, 0.0, 2.0, GO_S + 2.0)
+    setup = SimSetup(own=(), opponents=(OpponentStart(2, 0.0, -400.0, math.pi / 2, path),))
+    m = Match(setup)
+    m.run(12.0, until=lambda: m.commands()[4:] == ["STOP"])
+    ball = m.core.ball_state()
+    assert ball is not None and abs(ball.y - 4300.0) < 1.0  # put on the spot at the STOP
+    m.core.world.place_ball(ball.x, 4750.0)  # shoved to the wall
+    m.run(5.0, until=lambda: m.referee.command == "DIRECT_FREE_BLUE")
+    ball = m.core.ball_state()
+    assert m.referee.command == "DIRECT_FREE_BLUE" and ball is not None
+    assert abs(ball.y - 4300.0) < 1.0 and abs(ball.x) < 300.0
+
+
 def pushed_over_blue_goal_line(*overrides: str, also: tuple[OpponentStart, ...] = ()) -> Match:
     """Yellow 3 (and the robots ``also``) ready to push the ball over blue's goal line beside
     the goal after the kick-off (blue places its balls itself); the match 3 s in."""

@@ -593,6 +593,11 @@ class MatchReferee:
         self, r: Restart, t_ns: int, core: SimulatorCore, out: list[bytes]
     ) -> None:
         self.designated = None
+        ball = core.ball_state()
+        off = ball is not None and math.hypot(ball.x - r.spot[0], ball.y - r.spot[1])
+        if self._referee_places(r) and off and off > BALL_MOVED_MM:
+            # a robot at the spot pushed the ball put there at the STOP away: again
+            self._teleport_ball(core, r.spot)
         self._begin_play(FREE_KICK, t_ns, t_ns + s_to_ns(self.s.free_kick_s), core)
         self._command(f"DIRECT_FREE_{(r.team or 'blue').upper()}", t_ns, out)
 

@@ -393,13 +393,17 @@ def legal_goal(
     if escape and best is not None:
         # that point lies just past the shape's edge: a goal so near would have the planner
         # crawl out (its speed cap falls with the distance to the goal); the same way on, a
-        # little further, if that is legal too
+        # little further (kept on the field: by a line the way out runs along it), if that
+        # is legal too
         ux, uy = best[0] - rx, best[1] - ry
         n = math.hypot(ux, uy)
         if n > EPS:
-            far = (best[0] + ux / n * ESCAPE_ON_MM, best[1] + uy / n * ESCAPE_ON_MM)
-            if not violated(*far, c, fbox):
-                return far
+            fx, fy = best[0] + ux / n * ESCAPE_ON_MM, best[1] + uy / n * ESCAPE_ON_MM
+            if fbox is not None:
+                fx = min(max(fx, fbox.x_min), fbox.x_max)
+                fy = min(max(fy, fbox.y_min), fbox.y_max)
+            if not violated(fx, fy, c, fbox):
+                return fx, fy
     return best
 
 

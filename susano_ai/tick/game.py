@@ -119,7 +119,7 @@ class GameTracker:
             return GameState(name, keeper_id=self._default_keeper, referee_silent=silent)
         if referee.command_counter != self._counter or referee.command != self._command:
             self._new_command(referee, world, t_ns)
-        self._note_ball(world, t_ns)
+        self._note_ball(world, t_ns, referee)
         name = "stop" if silent else self._state_name(self._command, self._previous)
         upcoming = referee.next_command
         announced = "" if upcoming is None else self._state_name(upcoming, referee.command, True)
@@ -159,7 +159,7 @@ class GameTracker:
             ball = world.ball if world is not None else None
             self._spot = (ball.x, ball.y) if ball is not None else None
 
-    def _note_ball(self, world: WorldState | None, t_ns: int) -> None:
+    def _note_ball(self, world: WorldState | None, t_ns: int, referee: RefereeState) -> None:
         if self._allowed_ns is None or self._in_play:
             return
         ball = world.ball if world is not None else None
@@ -171,7 +171,15 @@ class GameTracker:
                 self._in_play = True
                 return
         limit = self._timer_s()
-        if limit is not None and t_ns - self._allowed_ns >= s_to_ns(limit):
+        if limit is None:
+            return
+        left_us = referee.current_action_time_remaining_us
+        if "FREE" in self._command and left_us is not None:
+            # the controller keeps the free kick's timer (a defender too close restarts it):
+            # its time left, counted on from when the packet came
+            if left_us * 1000 - (t_ns - referee.t_recv_ns) <= 0:
+                self._in_play = True
+        elif t_ns - self._allowed_ns >= s_to_ns(limit):
             self._in_play = True
 
     def _timer_s(self) -> float | None:
