@@ -2,7 +2,10 @@
 mouth's open lines and the pass leads with the opponents as the first axis, the best shot of one
 source without numpy's row reductions, the supporter grid's scorers that keep what depends on the
 spots only, and the supporter spots' choice with the grid's spread precomputed. The oracles are
-the code as it was (4af65bf). Compared by ``repr`` (or the arrays' bytes), so -0.0 counts too."""
+the code as it was (4af65bf). Issue 13: the spots' choice in one loop (plain Python for non-finite
+scores too), the attacker's choice that finds the open angle only when range and lead allow a
+shot, and the times to the ball (oracles: a3c7b92). Compared by ``repr`` (or the arrays' bytes),
+so -0.0 counts too."""
 
 from __future__ import annotations
 
@@ -17,9 +20,12 @@ from hypothesis import strategies as st
 from susano_ai.config import load_field_profile
 from susano_ai.field import FieldGeometry
 from susano_ai.settings import PlaySettings
-from susano_ai.tick.play import evaluate
+from susano_ai.tick.game import GameState
+from susano_ai.tick.play import evaluate, roles, skills
 from susano_ai.tick.play.evaluate import goal_targets
-from susano_ai.tick.play.plays import SCORE_EVERY, SPREAD_MM, GameLayer
+from susano_ai.tick.play.geometry import T_GRID, kick_speed_for, rolled_mm
+from susano_ai.tick.play.plays import SCORE_EVERY, SHOT_AVERAGE, SPREAD_MM, Choice, GameLayer
+from susano_ai.tick.play.roles import SUPPORTER
 from susano_ai.tick.play.skills import Ctx
 from susano_ai.world import BallState, RobotState, WorldState
 
@@ -453,3 +459,270 @@ def test_support_spots_ties_and_the_ball_disc_as_before(
         want = ref_support_spots(ref, ball, world, own, False, s)
         assert repr(got) == repr(want)
         assert repr(layer._spots) == repr(ref.spots)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    fields,
+    robots,
+    opps,
+    st.floats(0.0, 1.0),
+    st.lists(st.sampled_from([math.nan, math.inf, -math.inf, 0.0, 1.0]), min_size=1),
+    st.integers(0, 1000),
+    st.booleans(),
+)
+def test_support_spots_with_non_finite_scores_as_before(
+    field: FieldGeometry,
+    mates: list[tuple[int, tuple[float, float]]],
+    opp: np.ndarray,
+    hysteresis: float,
+    odd: list[float],
+    seed: int,
+    own_half: bool,
+) -> None:
+    """Grid scores with NaN and infinities (the choice then follows numpy's argmax over the free
+    points, picks a point that is not free when every free one is at -inf): the old choice."""
+    s = PlaySettings(spot_hysteresis=hysteresis)
+    ball = BallState(0.0, 0.0)
+    own = tuple(RobotState(rid, x, y, 0.0) for rid, (x, y) in sorted(mates))
+    them = tuple(RobotState(20 + i, float(x), float(y), 0.0) for i, (x, y) in enumerate(opp))
+    world = WorldState(0, own, them, ball, field)
+    layer = GameLayer(s, 1.0)
+    ref = RefLayer({}, None, 0)
+    ctx = Ctx(field, ball, s, 1.0)
+    rng = np.random.default_rng(seed)
+    with np.errstate(invalid="ignore"):  # inf - inf in the sums
+        _non_finite_ticks(layer, ref, ctx, world, own, s, rng, odd, own_half)
+
+
+def test_support_spots_when_every_free_point_is_at_minus_inf_as_before() -> None:
+    """Nine supporters on the own half's grid whose scores are -inf but the share scored this
+    tick: once that share is used up, numpy's argmax gives point 0 (free or not) again."""
+    s = PlaySettings(spot_hysteresis=0.1)
+    ball = BallState(0.0, 0.0)
+    own = tuple(RobotState(i, 100.0 * i, 0.0, 0.0) for i in range(9))
+    world = WorldState(0, own, (), ball, F26)
+    layer = GameLayer(s, 1.0)
+    ref = RefLayer({}, None, 0)
+    with np.errstate(invalid="ignore"):
+        _non_finite_ticks(layer, ref, Ctx(F26, ball, s, 1.0), world, own, s, None, [], True)
+
+
+def _non_finite_ticks(
+    layer: GameLayer,
+    ref: RefLayer,
+    ctx: Ctx,
+    world: WorldState,
+    own: tuple[RobotState, ...],
+    s: PlaySettings,
+    rng: np.random.Generator | None,
+    odd: list[float],
+    own_half: bool,
+) -> None:
+    """Three rounds: a tick, then the grid's scores made odd (``odd`` at random points; round 2:
+    all -inf but one; ``rng`` None: all -inf), then a tick without held spots (round 1: held)."""
+    ball = ctx.ball
+    for n in range(3):
+        layer._ticks = ref.ticks = n + 1
+        layer._support_spots(ctx, world, own, own_half)
+        ref_support_spots(ref, ball, world, own, own_half, s)
+        if layer._grid is None or ref.grid is None or ref.grid.scores is None:
+            assert layer._grid is None and ref.grid is None
+            return
+        scores = ref.grid.scores.copy()
+        if rng is None:
+            scores[:] = -math.inf
+        else:
+            at = rng.integers(0, scores.size, size=len(odd))
+            scores[at] = odd
+            if n == 2:  # every point at -inf but one
+                scores[:] = -math.inf
+                scores[at[:1]] = odd[0]
+        layer._grid.scores = scores.copy()
+        ref.grid.scores = scores.copy()
+        if n != 1:  # no spot held: every spot is picked from the scores (a NaN top keeps all)
+            layer._spots, ref.spots = {}, {}
+        layer._ticks = ref.ticks = n + 10
+        got = layer._support_spots(ctx, world, own, own_half)
+        want = ref_support_spots(ref, ball, world, own, own_half, s)
+        assert repr(got) == repr(want)
+        assert repr(layer._spots) == repr(ref.spots)
+
+
+# -- roles.times_to_ball and GameLayer._choose as they were (a3c7b92) -----------------------------
+
+
+def ref_times_to_ball(
+    robots: Sequence[RobotState], ball: BallState, s: PlaySettings, reach: float
+) -> list[float]:
+    rx = np.array([r.x for r in robots])
+    ry = np.array([r.y for r in robots])
+    th = np.array([r.theta for r in robots])
+    speed = math.hypot(ball.vx, ball.vy)
+    if speed < 1e-6:
+        px, py = np.array([ball.x]), np.array([ball.y])
+    else:
+        d = rolled_mm(speed, s.ball_decel, T_GRID)
+        px, py = ball.x + ball.vx / speed * d, ball.y + ball.vy / speed * d
+    gap = np.maximum(np.hypot(px[None, :] - rx[:, None], py[None, :] - ry[:, None]) - reach, 0.0)
+    t_robot = gap / (s.robot_speed * 1e3) + 0.2
+    if speed < 1e-6:
+        t = t_robot[:, 0]
+    else:
+        ok = t_robot <= T_GRID[None, :]
+        first = np.argmax(ok, axis=1)
+        t = np.where(ok.any(axis=1), T_GRID[first], t_robot[:, -1])
+    bearing = np.arctan2(ball.y - ry, ball.x - rx)
+    turn = np.abs(np.remainder(bearing - th + math.pi, math.tau) - math.pi)
+    return [float(v) for v in t + 0.05 * turn]
+
+
+velocity = st.one_of(st.just(0.0), st.floats(-6.0, 6.0), st.floats(-1e-6, 1e-6))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.tuples(point, st.floats(-10.0, 10.0)), min_size=1, max_size=11),
+    point,
+    velocity,
+    velocity,
+    st.floats(0.1, 6.0),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 200.0),
+)
+def test_times_to_ball_as_before(
+    bots: list[tuple[tuple[float, float], float]],
+    ball_xy: tuple[float, float],
+    vx: float,
+    vy: float,
+    robot_speed: float,
+    decel: float,
+    reach: float,
+) -> None:
+    s = PlaySettings(robot_speed=robot_speed, ball_decel=decel)
+    rs = [RobotState(i, x, y, th) for i, ((x, y), th) in enumerate(bots)]
+    ball = BallState(ball_xy[0], ball_xy[1], vx, vy)
+    assert repr(roles.times_to_ball(rs, ball, s, reach)) == repr(
+        ref_times_to_ball(rs, ball, s, reach)
+    )
+
+
+def ref_choose(
+    layer: GameLayer,
+    ctx: Ctx,
+    world: WorldState,
+    attacker: RobotState,
+    robots: Sequence[RobotState],
+    roles: dict[int, str],
+) -> Choice:
+    s = layer._s
+    f = world.field
+    b = ctx.ball
+    opp = opponents(world)
+    _, _, angle = evaluate.best_shot(b.x, b.y, opp, f)
+    gx, mouth, lead = evaluate.shot_leads(
+        b.x, b.y, opp, f, SHOT_AVERAGE * s.shot_speed, s.robot_speed, s.shot_keeper_accel
+    )
+    i = int(np.argmax(lead))
+    gy = float(mouth[i])
+    d_goal = math.hypot(gx - b.x, gy - b.y)
+    if d_goal < s.shot_range_mm and angle >= s.shot_min_angle and lead[i] >= s.shot_lead_s:
+        lo, hi = i, i
+        while lo > 0 and lead[lo - 1] >= s.shot_lead_s:
+            lo -= 1
+        while hi < len(mouth) - 1 and lead[hi + 1] >= s.shot_lead_s:
+            hi += 1
+        step = float(mouth[1] - mouth[0])
+        half = min(gy - float(mouth[lo]), float(mouth[hi]) - gy) + step / 2.0
+        tol = skills.kick_tolerance(d_goal, half)
+        return Choice("shot", (gx, gy), kick=s.shot_speed, tolerance=tol)
+    spots = layer._spots
+    mates = [
+        r for r in robots
+        if roles.get(r.id) == SUPPORTER and r.id in spots
+        and math.hypot(r.x - spots[r.id][0], r.y - spots[r.id][1]) < 300.0
+    ]  # fmt: skip
+    if mates:
+        px = np.array([spots[r.id][0] for r in mates])
+        py = np.array([spots[r.id][1] for r in mates])
+        reach = f.robot_radius + f.ball_radius
+        arrive = s.pass_arrival_speed
+        average = np.array([
+            (kick_speed_for(float(math.hypot(x - b.x, y - b.y)), arrive, s.ball_decel,
+                            s.max_kick_speed) + arrive) / 2.0
+            for x, y in zip(px.tolist(), py.tolist(), strict=True)
+        ])  # fmt: skip
+        margin = evaluate.pass_margin(b.x, b.y, px, py, opp, average, s.robot_speed, reach)
+        value = layer._spot_values(mates)
+        if value is None:
+            value = evaluate.spot_scores(px, py, b.x, b.y, opp, f, s.robot_speed)
+        value = value + np.array([0.3 if r.id == layer._receiver else 0.0 for r in mates])
+        ok = (margin > 0.15) & (px > b.x - 1500.0)
+        if np.any(ok):
+            j = int(np.argmax(np.where(ok, value, -np.inf)))
+            tx, ty = float(px[j]), float(py[j])
+            d = math.hypot(tx - b.x, ty - b.y)
+            speed = kick_speed_for(d, s.pass_arrival_speed, s.ball_decel, s.max_kick_speed)
+            tol = skills.kick_tolerance(d, 60.0)
+            return Choice("pass", (tx, ty), kick=speed, tolerance=tol, receiver=mates[j].id)
+    aim = (f.half_length, 0.0)
+    pressed = opp.shape[0] > 0 and float(np.min(np.hypot(opp[:, 0] - b.x, opp[:, 1] - b.y))) < 800.0
+    if not pressed:
+        return Choice("dribble", aim, kick=s.dribble_kick_speed, tolerance=0.15)
+    chip = layer._chip(ctx, world, aim)
+    if chip is not None:
+        return Choice("chip", aim, chip=chip, tolerance=0.1)
+    if d_goal < s.shot_range_mm:
+        return Choice("shot", (gx, gy), kick=s.shot_speed, tolerance=0.1)
+    return Choice("advance", aim, kick=3.5, tolerance=0.1)
+
+
+team = st.lists(st.tuples(point, st.floats(-4.0, 4.0)), min_size=1, max_size=11)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    fields,
+    team,
+    opps,
+    point,
+    st.lists(st.tuples(point, point), min_size=1, max_size=4),
+    st.floats(500.0, 20000.0),
+    st.floats(0.0, 0.3),
+    st.floats(-0.5, 0.5),
+)
+def test_choose_as_before(
+    field: FieldGeometry,
+    mates: list[tuple[tuple[float, float], float]],
+    opp: np.ndarray,
+    ball_xy: tuple[float, float],
+    moves: list[tuple[tuple[float, float], tuple[float, float]]],
+    shot_range: float,
+    min_angle: float,
+    lead_s: float,
+) -> None:
+    """A few ticks of the layer (roles, spots, grid scores as they come), then the attacker's
+    choice on the layer's state: the old choice (every branch: shot, pass, dribble, chip...)."""
+    s = PlaySettings(shot_range_mm=shot_range, shot_min_angle=min_angle, shot_lead_s=lead_s)
+    layer = GameLayer(s, 1.0)
+    them = tuple(RobotState(20 + i, float(x), float(y), 0.0) for i, (x, y) in enumerate(opp))
+    own = [RobotState(i, x, y, th) for i, ((x, y), th) in enumerate(mates)]
+    game = GameState("running", keeper_id=0)
+    for n, (shift, ball_at) in enumerate(moves):
+        ball = BallState(*ball_at) if n < len(moves) - 1 else BallState(*ball_xy)
+        if n:  # the supporters at their spots, now and then, so that passes are offered
+            own = [
+                RobotState(r.id, *layer._spots[r.id], r.theta)
+                if r.id in layer._spots and (r.id + n) % 2
+                else RobotState(r.id, r.x + shift[0] / 10.0, r.y + shift[1] / 10.0, r.theta)
+                for r in own
+            ]
+        world = WorldState(n, tuple(own), them, ball, field)
+        layer.step(world, game, [r.id for r in own])
+    attacker = next((r for r in own if layer._roles.get(r.id) == "attacker"), None)
+    if attacker is None:
+        return
+    ctx = Ctx(field, ball, s, 1.0)
+    got = layer._choose(ctx, world, attacker, own, layer._roles)
+    want = ref_choose(layer, ctx, world, attacker, own, layer._roles)
+    assert repr(got) == repr(want)

@@ -71,9 +71,9 @@ class Choice:
 @dataclass(slots=True)
 class _Grid:
     """The supporter spots' grid (own half only or not), its points' indices and scores; the
-    grid's axes (point ``i`` at ``xs[i // len(ys)], ys[i % len(ys)]``), which points are
-    ``SPREAD_MM`` apart (``apart[i, j]``; ``close[i]``: those that are not) and the scorers
-    of its shares (key -1: all of it)."""
+    grid's axes (point ``i`` at ``xs[i // len(ys)], ys[i % len(ys)]``), the points closer
+    than ``SPREAD_MM`` to each (``close[i]``, itself among them) and the scorers of its shares
+    (key -1: all of it)."""
 
     own_half: bool
     px: np.ndarray
@@ -82,7 +82,6 @@ class _Grid:
     scores: np.ndarray | None
     xs: list[float]
     ys: list[float]
-    apart: np.ndarray
     close: list[list[int]]
     scorers: dict[int, SpotScorer]
 
@@ -331,7 +330,7 @@ class GameLayer:
             index = {(float(x), float(y)): i for i, (x, y) in enumerate(zip(px, py, strict=True))}
             apart = np.hypot(px[None, :] - px[:, None], py[None, :] - py[:, None]) >= SPREAD_MM
             close = [np.flatnonzero(~row).tolist() for row in apart]
-            grid = _Grid(own_half, px, py, index, None, xs.tolist(), ys.tolist(), apart, close, {})
+            grid = _Grid(own_half, px, py, index, None, xs.tolist(), ys.tolist(), close, {})
         px, py = grid.px, grid.py
         # the grid is scored a share at a time, every point once in SCORE_EVERY ticks (the
         # scores change slowly; the cost is spread evenly), the spots chosen every tick
@@ -374,44 +373,45 @@ class GameLayer:
         top = float(score.max()) if score.size else 0.0
         hysteresis = 3.0 * self._s.spot_hysteresis
         need = len(supporters)
-        if score.size and math.isfinite(float(score.sum())):
-            # as below, in plain Python: with finite scores (a finite sum) the argmax over the
-            # free points is the first free point in the order of falling score (ties: the
-            # lower index)
-            free_l = [True] * len(values)
-            n_free = len(values)
-            for rid in sorted(held_at):
-                i = held_at[rid]
-                if i is None or not free_l[i] or values[i] < top - hysteresis:
-                    continue
-                picked.append(i)
-                for j in grid.close[i]:
-                    if free_l[j]:
-                        free_l[j] = False
-                        n_free -= 1
-            if len(picked) < need and n_free > 0:
-                for i in np.argsort(-score, kind="stable").tolist():
-                    if not free_l[i]:
-                        continue
-                    picked.append(i)
-                    for j in grid.close[i]:
-                        if free_l[j]:
-                            free_l[j] = False
-                            n_free -= 1
-                    if len(picked) >= need or n_free == 0:
+        free = [True] * len(values)
+        n_free = len(values)
+        for rid in sorted(held_at):
+            i = held_at[rid]
+            if i is None or not free[i] or values[i] < top - hysteresis:
+                continue
+            picked.append(i)
+            for j in grid.close[i]:
+                if free[j]:
+                    free[j] = False
+                    n_free -= 1
+        # each next spot is numpy's argmax of the scores with the points not free at -inf: with
+        # finite scores (a finite sum) the first free point in the order of falling score (ties:
+        # the lower index), else as numpy's argmax finds it (the first NaN, else the first of
+        # the greatest; all at -inf: point 0, free or not)
+        order = (
+            iter(np.argsort(-score, kind="stable").tolist())
+            if score.size and math.isfinite(float(score.sum()))
+            else None
+        )
+        while len(picked) < need and n_free > 0:
+            if order is not None:  # the points passed over are not free, and never will be
+                i = next(order)
+                while not free[i]:
+                    i = next(order)
+            else:
+                i, best = 0, -math.inf
+                for j, v in enumerate(values):
+                    w = v if free[j] else -math.inf
+                    if w != w:
+                        i = j
                         break
-        else:
-            free = np.ones(px.shape, dtype=bool)
-            for rid in sorted(held_at):
-                i = held_at[rid]
-                if i is None or not free[i] or float(score[i]) < top - hysteresis:
-                    continue
-                picked.append(i)
-                free &= grid.apart[i]
-            while len(picked) < need and bool(free.any()):
-                i = int(np.argmax(np.where(free, score, -np.inf)))
-                picked.append(i)
-                free &= grid.apart[i]
+                    if w > best:
+                        i, best = j, w
+            picked.append(i)
+            for j in grid.close[i]:
+                if free[j]:
+                    free[j] = False
+                    n_free -= 1
         chosen = [(float(px[i]), float(py[i])) for i in picked]
         while len(chosen) < len(supporters):
             chosen.append((-f.half_length / 2.0, 0.0))
@@ -449,14 +449,18 @@ class GameLayer:
         f = world.field
         b = ctx.ball
         opp = _opponents(world)
-        _, _, angle = best_shot(b.x, b.y, opp, f)
         gx, mouth, lead = shot_leads(
             b.x, b.y, opp, f, SHOT_AVERAGE * s.shot_speed, s.robot_speed, s.shot_keeper_accel
         )
         i = int(np.argmax(lead))
         gy = float(mouth[i])
         d_goal = math.hypot(gx - b.x, gy - b.y)
-        if d_goal < s.shot_range_mm and angle >= s.shot_min_angle and lead[i] >= s.shot_lead_s:
+        # the open angle (best_shot, pure) only when the range and the lead allow a shot
+        if (
+            d_goal < s.shot_range_mm
+            and lead[i] >= s.shot_lead_s
+            and best_shot(b.x, b.y, opp, f)[2] >= s.shot_min_angle
+        ):
             # the aim may be off by as much as keeps it among the targets with the lead
             lo, hi = i, i
             while lo > 0 and lead[lo - 1] >= s.shot_lead_s:

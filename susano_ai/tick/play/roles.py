@@ -42,9 +42,8 @@ def times_to_ball(
     robots: Sequence[RobotState], ball: BallState, s: PlaySettings, reach: float
 ) -> list[float]:
     """:func:`time_to_ball` for many robots at once (numpy over robots and times)."""
-    rx = np.array([r.x for r in robots])
-    ry = np.array([r.y for r in robots])
-    th = np.array([r.theta for r in robots])
+    rows = np.array([(r.x, r.y, r.theta) for r in robots], dtype=float).reshape(-1, 3)
+    rx, ry, th = rows[:, 0], rows[:, 1], rows[:, 2]
     speed = math.hypot(ball.vx, ball.vy)
     if speed < 1e-6:
         px, py = np.array([ball.x]), np.array([ball.y])
@@ -61,7 +60,7 @@ def times_to_ball(
         t = np.where(ok.any(axis=1), T_GRID[first], t_robot[:, -1])
     bearing = np.arctan2(ball.y - ry, ball.x - rx)
     turn = np.abs(np.remainder(bearing - th + math.pi, math.tau) - math.pi)
-    return [float(v) for v in t + 0.05 * turn]
+    return list((t + 0.05 * turn).tolist())
 
 
 def assign_roles(
