@@ -251,3 +251,25 @@ def test_paper_mode_keeps_the_closing_speed_toward_an_opponent_under_the_crash_r
         vx, vy = dec.command.forward, dec.command.left  # heading 0: the field frame
         closing = (vx - ovx) * ux + (vy - ovy) * uy
         assert (closing <= allowed + 1e-9) is cap, (cap, closing, allowed)
+
+
+def test_paper_mode_yields_to_an_opponent_coming_at_it_faster_than_the_crash_speed() -> None:
+    # ours crossing at 2 m/s, an opponent coming across at 2 m/s to meet it in 0.5 s: a touch
+    # would be a crash whatever ours does along the line, both at fault at about the same
+    # speed (a drawn crash), and the crash-rule cap does not see it yet (beyond crash_range).
+    # Ours keeps its speed 0.5 m/s under the opponent's, so a touch is the opponent's foul
+    # alone; an opponent that passes clear, or comes slower than crash_speed, changes nothing.
+    def speed(opp: RobotState) -> float:
+        s = PlannerSettings(paper_crash_cap=True)
+        state = PlannerState(speed=2.0, cycles=50, goal_x=0.0, goal_y=3000.0)
+        robot = RobotState(0, 0.0, 0.0, math.pi / 2, vx=0.0, vy=2.0)
+        w = WorldState(0, (robot,), (opp,), None, F)
+        _, dec = plan(state, robot, Goal(0.0, 3000.0, math.pi / 2), w, F, Limits(), s)
+        return math.hypot(dec.command.forward, dec.command.left)
+
+    at_us = RobotState(0, 1000.0, 1000.0, math.pi, vx=-2.0)  # meets ours at (0, 1000) in 0.5 s
+    assert speed(at_us) <= 2.0 - 0.5 + 1e-9
+    clear = RobotState(0, 700.0, -900.0, math.pi, vx=-2.0)  # crosses 900 mm behind ours
+    assert speed(clear) > 1.9
+    slow = RobotState(0, 1000.0, 1000.0, math.pi, vx=-1.0)  # at 1 m/s: no crash
+    assert speed(slow) > 1.9

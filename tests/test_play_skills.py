@@ -165,12 +165,23 @@ def placement_referee(target: tuple[float, float]) -> Callable[[Loop], bytes]:
     return referee
 
 
-def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it() -> None:
+@pytest.mark.parametrize(
+    ("start", "ball", "target"),
+    [
+        ((-1500.0, 0.0), (0.0, 500.0), (1500.0, -1000.0)),
+        # inside the opponent's defense area: the rules let the placer in (it stopped at the
+        # area's edge, 430 mm from the ball, until the placement failed)
+        ((2000.0, 1000.0), (4400.0, 700.0), (3200.0, 700.0)),
+    ],
+)
+def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it(
+    start: tuple[float, float], ball: tuple[float, float], target: tuple[float, float]
+) -> None:
     loop = Loop(
-        SimSetup(own=(RobotStart(1, -1500.0, 0.0, 0.0),), ball=(0.0, 500.0)),
+        SimSetup(own=(RobotStart(1, *start, 0.0),), ball=ball),
         "referee.enabled=true",
     )
-    target = (1500.0, -1000.0)  # the designated position (vision frame = ours here)
+    # target: the designated position (vision frame = ours here)
     referee = placement_referee(target)
 
     done: list[float] = []

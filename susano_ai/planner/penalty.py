@@ -60,7 +60,10 @@ _zones_memo: list[
 def penalty_zones(
     field: FieldGeometry, keeper: bool, limits: Limits, settings: PlannerSettings
 ) -> tuple[PenaltyZone, ...]:
-    """The keep-out zones for one robot: the own area unless ``keeper``, the opponent area."""
+    """The keep-out zones for one robot: the own area unless ``keeper``, the opponent area
+    (none for our ball placer: ``keeper`` and ``limits.enter_opponent_area``)."""
+    if keeper and limits.enter_opponent_area:
+        return ()
     opp_mm = limits.avoid_opponent_area_mm
     memo = _zones_memo
     if memo:

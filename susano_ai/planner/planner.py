@@ -42,7 +42,7 @@ from .avoidance import (
     guard_heading_near,
     virtual_obstacles,
 )
-from .improved import Body, crash_cap, plan_improved
+from .improved import CONTACT_MM, Body, crash_cap, plan_improved
 from .penalty import PenaltyZone, move_target_out, penalty_zones, zones_to_keep
 from .speed import approach_cap, eq6_cap, eq18_cap, ramp, turn_radius
 from .steps import (
@@ -68,6 +68,13 @@ __all__ = [
     "plan",
     "push_target",
 ]
+
+# The yield cap (yield_cap): an opponent on a course touching this robot within this long (s),
+# passing within this of a touch (mm), makes it keep this much under the opponent's speed (m/s:
+# the rule's 0.3 for a drawn crash, plus a margin for tracking noise).
+YIELD_HORIZON_S = 0.6
+YIELD_MISS_MM = 40.0
+YIELD_BELOW = 0.5
 
 
 class Approach(NamedTuple):
@@ -227,7 +234,9 @@ def plan(
     obstacles.extend(virtuals)
     hx, hy, cap_c = _guarded_heading(robot, measured, phi, tx, ty, obstacles, settings)
     if settings.paper_crash_cap:
-        cap_x = crash_cap(rx, ry, hx, hy, _opponent_bodies(world, settings), settings)
+        bodies = _opponent_bodies(world, settings)
+        cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
+        cap_x = min(cap_x, yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings))
         if cap_x < cap_c:
             cap_c = cap_x  # clamps at once, as the closing cap does
 
@@ -301,6 +310,38 @@ def _opponent_bodies(world: WorldState, settings: PlannerSettings) -> list[Body]
                 vx = vy = 0.0
             out.append((ob[0], ob[1], vx, vy, v0))
     return out
+
+
+def yield_cap(
+    rx: float, ry: float, vx: float, vy: float, bodies: list[Body], settings: PlannerSettings
+) -> float:
+    """The crash rule's other half (RULES.md: at a touch above 1.5 m/s along the centre line
+    the faster robot is at fault, both when their speeds differ by less than 0.3 m/s): an
+    opponent coming at this robot faster than ``crash_speed`` on its own, on a course that
+    touches it within ``YIELD_HORIZON_S``, makes any touch a crash whatever this robot does
+    along the line; the robot then keeps its speed ``YIELD_BELOW`` under the opponent's, so the
+    touch is the opponent's foul alone (m/s; inf when no opponent comes so)."""
+    cap = math.inf
+    reach = CONTACT_MM + YIELD_MISS_MM
+    for x, y, ovx, ovy, _at in bodies:
+        px = x - rx
+        py = y - ry
+        d = math.hypot(px, py)
+        if d < 1e-6:
+            continue
+        theirs = -(ovx * px + ovy * py) / d  # their speed toward this robot (m/s)
+        if theirs <= settings.crash_speed:
+            continue
+        wx = (ovx - vx) * 1e3
+        wy = (ovy - vy) * 1e3
+        w2 = wx * wx + wy * wy
+        t = max(-(px * wx + py * wy) / w2, 0.0) if w2 > 1e-9 else 0.0
+        if t > YIELD_HORIZON_S or math.hypot(px + wx * t, py + wy * t) > reach:
+            continue  # not that soon, or it passes clear
+        s = math.hypot(ovx, ovy) - YIELD_BELOW
+        if s < cap:
+            cap = s
+    return max(cap, 0.0)
 
 
 def _contested(

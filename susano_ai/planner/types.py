@@ -36,6 +36,9 @@ class Limits:
     # Discs (x, y, r) the robot's centre must stay out of: the rules' keep-out shapes (a
     # placement's segment as a chain of discs), avoided like robots of radius r.
     keep_out: tuple[tuple[float, float, float], ...] = ()
+    # Our ball placer (RULES.md §7: robots may enter the defense areas while placing): the
+    # opponent area is no keep-out either (a robot that may enter its own, ``Goal.keeper``).
+    enter_opponent_area: bool = False
 
 
 @dataclass(frozen=True, slots=True)

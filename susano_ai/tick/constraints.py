@@ -104,6 +104,7 @@ class Constraints:
     goal_override: tuple[float, float] | None = None  # where the rules send it (leaving the field)
     field_inset: float | None = None  # how far inside the field lines the centre stays (None: r)
     on_surface: bool = False  # may use the boundary as well (our placer): surface_box
+    may_enter_opponent_area: bool = False  # our placer (RULES.md §7)
     may_touch_ball: bool = True  # False: the kicker and the dribbler are disarmed
     escape_margin: float = 0.0  # a robot deeper than this inside a keep-out shape leaves it first
 
@@ -198,6 +199,7 @@ def constraints_for(
         opponent_area_mm=opp_mm,
         field_inset=inset,
         on_surface=surface,
+        may_enter_opponent_area=surface,
         escape_margin=m,
         may_touch_ball=touch,
     )

@@ -534,6 +534,7 @@ class TickCore:
             avoid_ball_mm=avoid_ball,
             avoid_opponent_area_mm=c.opponent_area_mm,
             keep_out=tuple(discs),
+            enter_opponent_area=c.may_enter_opponent_area,
         )
 
     def _encode(self, commands: Sequence[RobotCommand]) -> tuple[bytes, ...]:
