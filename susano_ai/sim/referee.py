@@ -593,13 +593,17 @@ class MatchReferee:
         self, r: Restart, t_ns: int, core: SimulatorCore, out: list[bytes]
     ) -> None:
         self.designated = None
-        ball = core.ball_state()
-        off = ball is not None and math.hypot(ball.x - r.spot[0], ball.y - r.spot[1])
-        if self._referee_places(r) and off and off > BALL_MOVED_MM:
+        if self._referee_places(r) and self._off_spot(core, r.spot):
             # a robot at the spot pushed the ball put there at the STOP away: again
             self._teleport_ball(core, r.spot)
         self._begin_play(FREE_KICK, t_ns, t_ns + s_to_ns(self.s.free_kick_s), core)
         self._command(f"DIRECT_FREE_{(r.team or 'blue').upper()}", t_ns, out)
+
+    @staticmethod
+    def _off_spot(core: SimulatorCore, spot: tuple[float, float]) -> bool:
+        """The ball lies more than ``BALL_MOVED_MM`` from ``spot``."""
+        ball = core.ball_state()
+        return ball is not None and math.hypot(ball.x - spot[0], ball.y - spot[1]) > BALL_MOVED_MM
 
     def _normal_start(self, t_ns: int, core: SimulatorCore, out: list[bytes]) -> None:
         r = self.restart
