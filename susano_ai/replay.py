@@ -13,10 +13,13 @@ commanded in that match.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import typing
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from .config import Config, config_from_dict
 from .datagram import Datagram
@@ -67,7 +70,37 @@ def is_league_log(path: Path) -> bool:
 
 
 def recorded_config(path: Path) -> Config:
-    return config_from_dict(read_config(path), source=f"{path} (stored config)")
+    """The configuration stored in a recording, less any setting today's code no longer has
+    (:func:`settings_removed`)."""
+    known, _ = _known_settings(read_config(path))
+    return config_from_dict(known, source=f"{path} (stored config)")
+
+
+def settings_removed(path: Path) -> list[str]:
+    """Settings (``section.key``) the recording's stored config has and today's code does not:
+    removed since the recording was made, so replay leaves them out."""
+    return sorted(_known_settings(read_config(path))[1])
+
+
+def _known_settings(stored: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """``stored`` without the sections and keys :class:`Config` no longer has, and their names
+    (the field geometry and the config's sources are kept as they are)."""
+    hints = typing.get_type_hints(Config)
+    kept: dict[str, Any] = {}
+    gone: list[str] = []
+    for section, values in stored.items():
+        tp = hints.get(section)
+        if section in ("geometry", "sources"):
+            kept[section] = values
+        elif tp is None:
+            gone.append(section)
+        elif dataclasses.is_dataclass(tp) and isinstance(values, dict):
+            names = {f.name for f in dataclasses.fields(tp)}
+            kept[section] = {k: v for k, v in values.items() if k in names}
+            gone += [f"{section}.{k}" for k in values if k not in names]
+        else:
+            kept[section] = values
+    return kept, gone
 
 
 def settings_not_recorded(path: Path, cfg: Config) -> list[str]:

@@ -25,6 +25,7 @@ from ..replay import (
     replay_league_log,
     replay_recording,
     settings_not_recorded,
+    settings_removed,
 )
 from ..report import RobotRun
 from ..tick.record import (
@@ -178,6 +179,7 @@ def _replay(args: argparse.Namespace) -> int:
     summary = _summary(path, league, result, packets, watch, report, cfg.tick.period_ms / 1e3)
     if not league and not args.config:
         summary["settings_not_recorded"] = settings_not_recorded(path, cfg)
+        summary["settings_removed"] = settings_removed(path)
     if out is not None:
         summary["out"] = str(out)
     if args.json:
@@ -429,6 +431,12 @@ def _print(s: dict[str, Any], result: ReplayResult, out: TextIO) -> None:
             out.write(
                 f"  note: the recording's config has no {', '.join(newer)}: added since it "
                 "was made, replayed at today's defaults (a difference may be that)\n"
+            )
+        older = s.get("settings_removed") or []
+        if older:
+            out.write(
+                f"  note: the recording's config has {', '.join(older)}: removed since it was "
+                "made, left out (a difference may be that)\n"
             )
         if not s["ticks"]:
             out.write("  nothing to replay: no tick record\n")
