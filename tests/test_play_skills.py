@@ -269,17 +269,7 @@ def test_in_stop_a_robot_by_the_ball_steps_out_and_keeps_the_rules_distance() ->
             "referee.enabled=true",
         )
         loop.run(2.0, referee=_stop_referee)
-        closest = math.inf
-
-        def watch(lp: Loop) -> bool:
-            nonlocal closest
-            x, y, _ = lp.robot(1)
-            b = lp.sim.ball_state()
-            assert b is not None
-            closest = min(closest, math.hypot(x - b.x, y - b.y))
-            return False
-
-        loop.run(3.0, watch, referee=_stop_referee)
+        closest = _closest_in_stop(loop, 3.0)
         assert closest > 590.0, (ball, start, closest)
 
 
@@ -296,17 +286,23 @@ def test_in_stop_a_robot_a_rolling_ball_comes_at_gets_out_of_its_way(speed: floa
     )
     loop.run(1.5, referee=_stop_referee)  # the robot takes its waiting spot
     loop.sim.world.place_ball(2000.0, 300.0, -speed, 0.0, roll=True)
-    t_stop = loop.t
+    loop.run(2.0, referee=_stop_referee)  # the referee's grace
+    closest = _closest_in_stop(loop, 2.0)
+    assert closest > 590.0, closest
+
+
+def _closest_in_stop(loop: Loop, seconds: float) -> float:
+    """Robot 1's closest approach to the ball (centre to centre, mm) over ``seconds`` of
+    STOP."""
     closest = math.inf
 
     def watch(lp: Loop) -> bool:
         nonlocal closest
-        if lp.t - t_stop >= s_to_ns(2.0):
-            x, y, _ = lp.robot(1)
-            b = lp.sim.ball_state()
-            assert b is not None
-            closest = min(closest, math.hypot(x - b.x, y - b.y))
+        x, y, _ = lp.robot(1)
+        b = lp.sim.ball_state()
+        assert b is not None
+        closest = min(closest, math.hypot(x - b.x, y - b.y))
         return False
 
-    loop.run(4.0, watch, referee=_stop_referee)
-    assert closest > 590.0, closest
+    loop.run(seconds, watch, referee=_stop_referee)
+    return closest
