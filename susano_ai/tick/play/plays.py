@@ -197,12 +197,7 @@ class GameLayer:
             # the keeper clears it (straight away from the goal): wait on that way, clear of
             # the keeper, to receive the clearance
             ux, uy = unit(b.x + f.half_length, b.y)
-            sx, sy = b.x + ux * COVER_MM, b.y + uy * COVER_MM
-            if b.vx * ux + b.vy * uy > skills.BALL_MOVING:  # the clearance, on its way out
-                act = skills.receive(ctx, attacker, (sx, sy))
-            else:  # the ball's way may lie in our area: the spot itself, facing the ball
-                act = skills.go_to(sx, sy, math.atan2(b.y - sy, b.x - sx))
-                act = Act(act.goal, act.skill, "wait", act.target)
+            act = skills.receive(ctx, attacker, (b.x + ux * COVER_MM, b.y + uy * COVER_MM))
             acts[rid] = Act(act.goal, "cover", act.phase, act.target)
         elif state == "running" or (state in RESTARTS_OURS and state != "penalty_ours"):
             choice = self._choose(ctx, world, attacker, robots, roles)
