@@ -100,7 +100,8 @@ def test_bench_match_plays_half_a_minute_and_reports_every_number(
     for key in (
         "goals_for", "goals_against", "fouls_for", "fouls_against", "at_fault_crashes",
         "defense_area_fouls", "stop_fouls", "shots", "shots_on_target", "kicks", "passes",
-        "passes_completed", "placements", "placements_ok", "placement_time_s_mean",
+        "passes_completed", "placements", "placements_ok", "placements_within_15s",
+        "placement_time_s_mean",
         "possession", "tick_us_p99",
     ):  # fmt: skip
         assert key in run and key in report["total"], key

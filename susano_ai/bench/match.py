@@ -11,7 +11,8 @@ simulated time.
 
 Reported per seed and in total: goals_for, goals_against, fouls_for / fouls_against by type,
 at_fault_crashes, defense_area_fouls, stop_fouls, shots, shots_on_target, passes,
-passes_completed, placements, placements_ok, placement_time_s_mean, possession (our share of
+passes_completed, placements, placements_ok (within match.placement_timeout_s),
+placements_within_15s, placement_time_s_mean, possession (our share of
 the time the ball is in play, by last touch) and tick_us_p99 (our tick's compute time), with
 kicks (every kick the physics made while the ball was in play). Shots come from the kicks: a
 kick toward the opponent goal line within 1 m of a post is a shot (on target between the
@@ -50,6 +51,7 @@ from ..units import ms_to_ns, s_to_ns
 OWN: TeamColor = "blue"
 OPP: TeamColor = "yellow"
 SHOT_WIDE_MM = 1000.0  # a kick toward the goal line within this of a post is a shot
+PLACEMENT_BAR_S = 15.0  # placements_within_15s: succeeded in at most this long (issue 13's bar)
 PASS_SKILL = "pass"  # the game layer's name of a kick meant for a team mate (docs/play.md)
 SENDER_SIM = "127.0.0.1:10006"
 SENDER_GC = "127.0.0.1:10003"
@@ -69,6 +71,7 @@ COUNTED = (
     "passes_completed",
     "placements",
     "placements_ok",
+    "placements_within_15s",
 )
 
 
@@ -295,6 +298,7 @@ def _report(
         "passes_completed": stats.completed[OWN],
         "placements": us.placements,
         "placements_ok": us.placements_ok,
+        "placements_within_15s": sum(t <= PLACEMENT_BAR_S for t in times),
         "placement_time_s_mean": round(sum(times) / len(times), 3) if times else None,
         "possession": round(stats.possession_ns[OWN] / poss_total, 3) if poss_total else None,
         "tick_us_p99": round(percentile([v / 1e3 for v in tick_ns], 99.0), 1),
@@ -417,6 +421,7 @@ def _print_table(summary: dict[str, Any]) -> None:
         "passOK",
         "plc",
         "plcOK",
+        "plc15",
         "poss",
         "p99us",
         "sim_s",
