@@ -229,6 +229,9 @@ class PlannerSettings:
     improved_decel: float = rng(2.7, 0.0, 50.0)
     improved_lat_accel: float = rng(2.4, 0.0, 50.0)
     improved_final_gain: float = rng(7.0, 0.0, 100.0)
+    # Improved mode: a smooth curve round a standing scene is driven in time at this
+    # acceleration (m/s^2, along and across the path together), a little under the robot's own.
+    improved_path_accel: float = rng(2.9, 0.0, 50.0)
     # Improved mode: the commanded speed falls by at most this much per second (m/s^2; the
     # robot cannot brake harder), except under the closing, crash and rule caps (at once).
     improved_brake: float = rng(3.5, 0.0, 1000.0)

@@ -20,7 +20,18 @@ from susano_ai.datagram import Datagram
 from susano_ai.planner.improved import crash_cap, planned_velocity, swept_obstacles
 from susano_ai.planner.planner import plan
 from susano_ai.planner.route import route_length, route_points
-from susano_ai.planner.track import TrackedPath, TrackState, nearest, rounded_path
+from susano_ai.planner.track import (
+    TimedPath,
+    TrackedPath,
+    TrackState,
+    bezier,
+    bezier_path,
+    curvatures,
+    friction_profile,
+    nearest,
+    rounded_path,
+    timed_samples,
+)
 from susano_ai.planner.types import Goal, Limits, PlannerState
 from susano_ai.scenario import find_scenario
 from susano_ai.settings import PlannerSettings
@@ -236,7 +247,112 @@ def test_a_target_inside_a_circle_is_reached_round_it_on_a_path() -> None:
     )
     assert res.reached and res.contacts == 0 and "path" in res.notes
     assert res.min_gap_mm >= 44.0 - 10.0 - 1.0  # the target's own distance, less 10 mm
-    assert res.ratio <= 1.25, res.ratio
+    assert res.ratio <= 1.15, res.ratio
+
+
+@pytest.mark.parametrize("name", ["dense-wall-of-five", "target-inside-collision-circle"])
+def test_a_bend_round_a_standing_scene_is_driven_in_time_within_the_bar(name: str) -> None:
+    scn = find_scenario(name)
+    for seed in (0, 7):
+        res = simulate(scn, IMPROVED, SimParams(seed=seed), keep_trace=False)
+        assert res.reached and res.contacts == 0 and res.crashes == 0
+        assert res.ratio <= 1.15, (seed, res.ratio)
+        imposed = min(
+            math.dist(o.pos, p) - 180.0 - 10.0 for o in scn.obstacles for p in (scn.robot.target,)
+        )
+        assert res.min_gap_mm >= min(100.0, imposed), res.min_gap_mm
+    start, target = scn.robot.start, scn.robot.target
+    me = RobotState(0, start[0], start[1], 0.0)
+    world = _world((me,), tuple(RobotState(k, *o.pos, 0.0) for k, o in enumerate(scn.obstacles)))
+    state, dec = plan(PlannerState(), me, Goal(*target), world, FIELD, Limits(), IMPROVED)
+    assert dec.note == "path" and isinstance(state, TrackState)
+    assert isinstance(state.path, TimedPath)
+
+
+def test_no_curve_in_time_past_a_teammate_that_may_start_moving() -> None:
+    me = RobotState(0, -2000.0, 100.0, 0.0)
+    wall = tuple(RobotState(k, 0.0, y, 0.0) for k, y in enumerate((-900.0, -450.0, 0.0, 450.0)))
+    goal = Goal(2000.0, 0.0)
+    alone, _ = plan(PlannerState(), me, goal, _world((me,), wall), FIELD, Limits(), IMPROVED)
+    assert isinstance(alone, TrackState) and isinstance(alone.path, TimedPath)
+    mate = RobotState(1, 0.0, 900.0, 0.0)  # the wall's top end is a teammate
+    with_mate, dec = plan(
+        PlannerState(), me, goal, _world((me, mate), wall), FIELD, Limits(), IMPROVED
+    )
+    assert dec.note == "path" and isinstance(with_mate, TrackState)
+    assert isinstance(with_mate.path, TrackedPath)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    vx=st.one_of(st.floats(-0.4, 0.4), st.just(math.nan)),
+    cap=st.floats(0.0, 3.0),
+    ticks=st.integers(0, 300),
+    dx=st.floats(-150.0, 150.0),
+)
+def test_a_curve_in_time_keeps_the_rule_cap_and_stays_finite(
+    vx: float, cap: float, ticks: int, dx: float
+) -> None:
+    me = RobotState(0, -2000.0, 100.0, 0.0, vx, 0.0)
+    wall = tuple(RobotState(k, 0.0, y, 0.0) for k, y in enumerate((-900.0, -450.0, 0.0, 450.0)))
+    goal = Goal(2000.0, 0.0)
+    state, dec = plan(PlannerState(), me, goal, _world((me,), wall), FIELD, Limits(cap), IMPROVED)
+    assert 0.0 <= dec.speed <= cap + 1e-12 and math.isfinite(dec.command.forward)
+    # later, anywhere near where it started (on the curve or off it, early or late)
+    later = RobotState(0, -2000.0 + dx, 100.0, 0.0, vx, 0.0)
+    world = WorldState(s_to_ns(0.016 * ticks), (later,), wall, None, FIELD)
+    new, dec2 = plan(state, later, goal, world, FIELD, Limits(cap), IMPROVED)
+    assert 0.0 <= dec2.speed <= cap + 1e-12
+    assert all(math.isfinite(v) for v in (dec2.command.forward, dec2.command.left, new.speed))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    cx=st.floats(-1500.0, 1500.0),
+    cy=st.floats(-1500.0, 1500.0),
+    dx=st.floats(-1500.0, 1500.0),
+    dy=st.floats(-1500.0, 1500.0),
+    v0=st.floats(0.0, 0.5),
+)
+def test_the_friction_profile_keeps_the_acceleration_within_the_circle(
+    cx: float, cy: float, dx: float, dy: float, v0: float
+) -> None:
+    ctrl = ((-2000.0, 0.0), (cx, cy), (dx, dy), (2000.0, 0.0))
+    xs, ys = bezier(ctrl, 240)
+    curv = curvatures(xs, ys)
+    s, v, total = friction_profile(xs, ys, curv, 2.9, 3.0, v0)
+    assert v[0] <= v0 + 1e-12 and v[-1] == 0.0 and all(0.0 <= u <= 3.0 for u in v)
+    assert math.isfinite(total) and total > 0.0
+    for k in range(len(v) - 1):
+        ds = (s[k + 1] - s[k]) * 1e-3
+        assert abs(v[k + 1] ** 2 - v[k] ** 2) <= 2.0 * 2.9 * ds + 1e-9  # along the path
+    for u, c in zip(v, curv, strict=True):
+        assert u * u * c * 1e3 <= 2.9 + 1e-9  # across it
+    # in time: from the start to the end, no step longer than the top speed allows
+    px, py = timed_samples(xs, ys, s, v, 0.016)
+    assert (px[0], py[0]) == (xs[0], ys[0]) and (px[-1], py[-1]) == (xs[-1], ys[-1])
+    assert all(
+        math.dist(a, b) <= 3.0 * 16.0 + 1e-6
+        for a, b in itertools.pairwise(zip(px, py, strict=True))
+    )
+    assert (len(px) - 1) * 0.016 >= total - 0.016 - 1e-9
+
+
+@settings(max_examples=25, deadline=None)
+@given(oy=st.floats(-400.0, 400.0), gap=st.floats(350.0, 700.0), ty=st.floats(-800.0, 800.0))
+def test_a_searched_curve_keeps_out_of_every_circle(oy: float, gap: float, ty: float) -> None:
+    circles = [(0.0, oy + k * gap, 290.0) for k in (-1, 0, 1)]
+    bounds = (-6000.0, 6000.0, -4500.0, 4500.0)
+    corners = [(0.0, oy + gap + 400.0)]
+    out = bezier_path((-2000.0, 0.0), (2000.0, ty), corners, circles, bounds, (), 2.9, 3.0, (0, 0))
+    if out is None:
+        return  # nothing clear found: the rounded path drives
+    total, xs, ys, ctrl, v0 = out
+    assert math.isfinite(total) and v0 == 0.0
+    assert (xs[0], ys[0]) == ctrl[0] == (-2000.0, 0.0) and (xs[-1], ys[-1]) == (2000.0, ty)
+    for x, y in zip(xs, ys, strict=True):
+        for ox, oy2, r in circles:
+            assert math.hypot(x - ox, y - oy2) >= r - 1e-6
 
 
 def test_the_look_ahead_measures_the_whole_way_round() -> None:

@@ -42,7 +42,11 @@ What differs from the paper's mode (docs/planner.md, "Improved mode"):
    the whole way round) on tangent circles ``_SWINGS_MM`` larger than the clearance circles,
    its corners rounded inside their room, a time-optimal speed profile along it; of the
    candidates the one with the shortest profile time. It holds while the scene stands; when
-   a robot moves (or the robot leaves its path) the reactive rules above drive.
+   a robot moves (or the robot leaves its path) the reactive rules above drive. Where the way
+   bends, the cubic Bezier curve with the shortest profile at ``improved_path_accel`` (a vector
+   limit: along and across together) is driven in time instead when it is clear, keeps
+   ``_TEAM_CLEAR_MM`` from every teammate and is faster than the rounded path
+   (``_timed_path``, ``track.bezier_path``, ``track.timed_command``).
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ from collections.abc import Mapping, Sequence
 
 from ..field import FieldGeometry
 from ..settings import PlannerSettings
+from ..units import s_to_ns
 from ..world import RobotState, WorldState
 from .avoidance import Avoidance, Obstacle, avoid, closing_cap, guard_heading, virtual_obstacles
 from .penalty import (
@@ -78,12 +83,19 @@ from .steps import (
     push_target,
 )
 from .track import (
+    TimedPath,
     TrackedPath,
     TrackState,
+    bezier_at,
+    bezier_path,
+    curvatures,
+    friction_profile,
     heading_and_speed,
     path_is_clear,
     profile_time,
     rounded_path,
+    timed_command,
+    timed_samples,
 )
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
 
@@ -99,6 +111,9 @@ _MAX_TRACK = 6
 # A path (track.py) is tried with tangent circles this much (mm) larger than the clearance
 # circles; the one with the shortest profile time is driven.
 _SWINGS_MM = (60.0, 120.0, 240.0)
+# A smooth curve (``_timed_path``) passes no teammate closer than this (mm): they may start
+# moving this very tick (all of ours are given goals together).
+_TEAM_CLEAR_MM = 600.0
 # A standing robot that moved further than this (mm) since the path was planned drops it.
 _MOVED_MM = 30.0
 # A goal that moved less than this (mm) keeps its path (its last stretch goes straight at the
@@ -176,7 +191,7 @@ def plan_improved(
     virtuals = virtual_obstacles(zones, settings.r_cr, settings.e_cr)
     tracked = _follow_path(
         state, robot, goal, scene, settings, tx, ty, dist, obstacles, zones, virtuals, field,
-        measured, last, cap_rule, bodies,
+        measured, last, cap_rule, bodies, world.t_ns,
     )  # fmt: skip
     if tracked is not None:
         return tracked
@@ -287,10 +302,13 @@ def _plan_path(
     settings: PlannerSettings,
     cap_rule: float,
     scene: tuple[tuple[int, float, float], ...],
-) -> TrackedPath | None:
+    t_ns: int,
+    velocity: tuple[float, float],
+) -> TrackedPath | TimedPath | None:
     """The path of ``track.py`` from the robot to the target: of the candidates drawn with the
     tangent circles ``_SWINGS_MM`` larger than the clearance circles, the clear one with the
-    shortest profile time; None when none is clear."""
+    shortest profile time; None when none is clear. When the way bends, the smooth curve of
+    ``_timed_path`` instead if it is clear and its profile is shorter still."""
     width = max(settings.pass_width, 2.0 * settings.improved_clearance)
     v_max = min(settings.sp_max, cap_rule)
     circles = [
@@ -298,6 +316,7 @@ def _plan_path(
         for x, y, r, _e, _oid in obstacles
     ]
     best: tuple[float, list[float], list[float], list[float], list[float]] | None = None
+    best_pts: list[tuple[float, float]] = []
     for swing in _SWINGS_MM:
         # a circle holding the target is shrunk to it here (the rules would shrink its tangent
         # circle too), so that its tangent circle is still ``swing`` larger
@@ -328,12 +347,69 @@ def _plan_path(
         cost = profile_time(s, v, measured, settings.improved_accel)
         if best is None or cost < best[0]:
             best = (cost, xs, ys, s, v)
+            best_pts = points
         if av.side == 0:
             break  # straight: every swing gives the same path
     if best is None:
         return None
+    if len(best_pts) > 2:  # the way bends: a smooth curve may be faster
+        timed = _timed_path(
+            rx, ry, tx, ty, goal, obstacles, circles, best_pts[1:-1], best[0], zones, field,
+            settings, v_max, scene, t_ns, velocity,
+        )  # fmt: skip
+        if timed is not None:
+            return timed
     _, xs, ys, s, v = best
     return TrackedPath(tuple(xs), tuple(ys), tuple(s), tuple(v), goal.x, goal.y, scene)
+
+
+def _timed_path(
+    rx: float,
+    ry: float,
+    tx: float,
+    ty: float,
+    goal: Goal,
+    obstacles: list[Obstacle],
+    circles: list[tuple[float, float, float]],
+    corners: list[tuple[float, float]],
+    to_beat: float,
+    zones: Sequence[PenaltyZone],
+    field: FieldGeometry,
+    settings: PlannerSettings,
+    v_max: float,
+    scene: tuple[tuple[int, float, float], ...],
+    t_ns: int,
+    velocity: tuple[float, float],
+) -> TimedPath | None:
+    """The cubic Bezier curve to the target with the shortest profile at the robot's
+    acceleration as a vector (``track.bezier_path``, ``improved_path_accel``), seeded by the
+    rules' path through ``corners``, as a trajectory in time (``track.timed_samples``): None
+    when it is not clear of the circles, of the keep-out rectangles and by ``_TEAM_CLEAR_MM`` of
+    every teammate (who may start moving this very tick), or its profile is not shorter than
+    ``to_beat`` (s). The curve stays on the field unless the robot or the target is off it;
+    its profile starts from the part of ``velocity`` (m/s) along it."""
+    a = settings.improved_path_accel
+    bounds = (
+        min(-field.half_length, rx, tx), max(field.half_length, rx, tx),
+        min(-field.half_width, ry, ty), max(field.half_width, ry, ty),
+    )  # fmt: skip
+    bez = bezier_path((rx, ry), (tx, ty), corners, circles, bounds, zones, a, v_max, velocity)
+    if bez is None or bez[0] >= to_beat:
+        return None
+    _total, xs, ys, ctrl, v0 = bez
+    if not path_is_clear(xs, ys, obstacles, zones, tx, ty, rx, ry):
+        return None
+    lim2 = _TEAM_CLEAR_MM * _TEAM_CLEAR_MM
+    for oid, mx, my in scene:
+        if oid >= OWN_ID_OFFSET and any(
+            (x - mx) ** 2 + (y - my) ** 2 < lim2 for x, y in zip(xs, ys, strict=True)
+        ):
+            return None
+    s, v, _t = friction_profile(xs, ys, curvatures(xs, ys), a, v_max, v0)
+    n = len(xs) - 1
+    px, py = timed_samples(xs, ys, s, v, TICK_S, lambda f: bezier_at(ctrl, f / n))
+    dt_ns = s_to_ns(TICK_S)
+    return TimedPath(tuple(px), tuple(py), t_ns + dt_ns, dt_ns, goal.x, goal.y, scene)
 
 
 def _follow_path(
@@ -353,6 +429,7 @@ def _follow_path(
     last: float,
     cap_rule: float,
     bodies: list[Body],
+    t_ns: int,
 ) -> tuple[PlannerState, Decision] | None:
     """In a standing scene: follow the planned path (``track.py``), planning it when there is
     none or it no longer holds; None when the reactive rules must drive. ``scene``: every
@@ -362,12 +439,21 @@ def _follow_path(
     rx, ry, th = robot.x, robot.y, robot.theta
     path = state.path if isinstance(state, TrackState) else None
     index = state.index if isinstance(state, TrackState) else 0
+    finite = math.isfinite(robot.vx) and math.isfinite(robot.vy)
+    velocity = (robot.vx, robot.vy) if finite else (0.0, 0.0)
     if path is not None and not (
         math.hypot(path.goal_x - goal.x, path.goal_y - goal.y) <= _GOAL_MOVED_MM
         and _same_scene(path.scene, scene)
     ):
         path = None
     hs = None
+    if isinstance(path, TimedPath):
+        out = _follow_timed(
+            state, robot, velocity, goal, path, settings, tx, ty, dist, cap_rule, bodies, t_ns
+        )
+        if out is not None:
+            return out
+        path = None
     if path is not None:
         hs = heading_and_speed(path, rx, ry, measured, index, TICK_S)
     if hs is None:
@@ -375,10 +461,14 @@ def _follow_path(
             return None  # planned from (nearly) rest and outside every circle, else reactive
         path = _plan_path(
             rx, ry, measured, tx, ty, goal, obstacles, zones, virtuals, field, settings,
-            cap_rule, scene,
+            cap_rule, scene, t_ns, velocity,
         )  # fmt: skip
         if path is None:
             return None
+        if isinstance(path, TimedPath):
+            return _follow_timed(
+                state, robot, velocity, goal, path, settings, tx, ty, dist, cap_rule, bodies, t_ns
+            )
         hs = heading_and_speed(path, rx, ry, measured, 0, TICK_S)
         if hs is None:
             return None
@@ -413,6 +503,60 @@ def _follow_path(
     )
     return new_state, Decision(
         robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, v_prof, math.inf, cap_rule,
+        sp_max, speed, math.atan2(hy, hx), command, False, "path", cap_a, (), False,
+    )  # fmt: skip
+
+
+def _follow_timed(
+    state: PlannerState,
+    robot: RobotState,
+    velocity: tuple[float, float],
+    goal: Goal,
+    path: TimedPath,
+    settings: PlannerSettings,
+    tx: float,
+    ty: float,
+    dist: float,
+    cap_rule: float,
+    bodies: list[Body],
+    t_ns: int,
+) -> tuple[PlannerState, Decision] | None:
+    """Follow a timed path (``track.timed_command``); None when the robot is off it.
+    ``velocity``: the robot's (m/s; 0 when not finite)."""
+    vx0, vy0 = velocity
+    if isinstance(state, TrackState) and state.path is path:
+        lvx, lvy = state.cmd_vx, state.cmd_vy
+    else:  # the first tick on it: the robot's velocity stands for the last command
+        lvx, lvy = vx0, vy0
+    res = timed_command(
+        path, t_ns, robot.x, robot.y, vx0, vy0, lvx, lvy, settings.improved_accel, (tx, ty)
+    )
+    if res is None:
+        return None
+    cx, cy, v_traj = res
+    speed = math.hypot(cx, cy)
+    if speed > 1e-9:
+        hx, hy = cx / speed, cy / speed
+    elif dist > 1e-9:
+        hx, hy = (tx - robot.x) / dist, (ty - robot.y) / dist
+    else:
+        hx, hy = 1.0, 0.0
+    cap_x = crash_cap(robot.x, robot.y, hx, hy, bodies, settings)
+    sp_max = min(settings.sp_max, cap_x, cap_rule)
+    speed = max(min(speed, sp_max), 0.0)
+    vx = speed * hx
+    vy = speed * hy
+    th = robot.theta
+    ct = math.cos(th)
+    st = math.sin(th)
+    command = BodyVelocity(vx * ct + vy * st, vy * ct - vx * st, _angular(goal, th, settings))
+    cap_a = settings.improved_final_gain * dist * 1e-3
+    new_state = TrackState(
+        speed, state.cycles + 1, state.side, state.blocker_id, goal.x, goal.y, False, path, 0,
+        vx, vy,
+    )  # fmt: skip
+    return new_state, Decision(
+        robot.id, tx, ty, dist, -1, 0, math.nan, math.nan, False, v_traj, math.inf, cap_rule,
         sp_max, speed, math.atan2(hy, hx), command, False, "path", cap_a, (), False,
     )  # fmt: skip
 

@@ -20,12 +20,20 @@ deterministic: the path lives in the planner state (``TrackState``).
 5. Validity. A path holds while the goal is the same, every robot stands (slower than
    ``predict_min_speed``) within ``_MOVED_MM`` of where it stood when the path was planned, no
    ball or rule disc is avoided, and the robot is within ``_OFF_PATH_MM`` of the path.
+6. A smooth curve in time (``TimedPath``), where the way bends. ``bezier_path``: the cubic
+   Bezier curve from the robot to the target, its two inner control points searched, with the
+   shortest time-optimal profile at the robot's acceleration taken as a vector (along and
+   across the path together: ``friction_profile``) that keeps out of every clearance circle;
+   ``timed_samples``: where the robot is at every tick along it. ``timed_command`` drives it in
+   time: the trajectory's velocity over the tick the command acts in, plus a small correction
+   toward where the trajectory is (a velocity-commanded robot follows a feasible trajectory
+   nearly exactly, so no margin for tracking is left in the path or the profile).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .avoidance import Obstacle
@@ -55,6 +63,21 @@ _SEARCH = 30
 # ``nearest`` skips a block of this many segments when the circle holding them lies further
 # than the nearest point found so far (the result is the same as searching every segment).
 _BLOCK = 5
+
+# Samples of a Bezier curve (``bezier_path``): while searching, and the one driven.
+_BEZ_SEARCH = 32
+_BEZ_FINAL = 240
+# The coarse search keeps this much (mm) more than the clearance (its samples lie further apart).
+_BEZ_SEARCH_SLACK_MM = 6.0
+# The search's seeds: control points at these multiples of the distance to the corners.
+_BEZ_SEEDS = (0.7, 1.0, 1.3, 1.6, 2.0)
+# Control-point search steps (mm): coarsest, finest.
+_BEZ_STEP0_MM = 400.0
+_BEZ_STEP_MIN_MM = 12.0
+# Timed tracking: position error gain (1/s); a timed path is dropped when the robot is this far
+# (mm) from where it should be.
+_TIME_GAIN = 2.0
+_TIME_OFF_MM = 100.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,12 +118,29 @@ class TrackedPath:
 
 
 @dataclass(frozen=True, slots=True)
-class TrackState(PlannerState):
-    """The planner state with the improved mode's path (None: none) and the sample the robot
-    was nearest last tick."""
+class TimedPath:
+    """A planned trajectory: the robot's position (mm) at every tick from ``t0_ns`` (the tick
+    after planning, when the first command acts) to the target; the goal and scene it was
+    planned for, as ``TrackedPath``."""
 
-    path: TrackedPath | None = None
+    px: tuple[float, ...]
+    py: tuple[float, ...]
+    t0_ns: int
+    dt_ns: int
+    goal_x: float
+    goal_y: float
+    scene: tuple[tuple[int, float, float], ...]
+
+
+@dataclass(frozen=True, slots=True)
+class TrackState(PlannerState):
+    """The planner state with the improved mode's path (None: none), the sample the robot
+    was nearest last tick and the velocity (m/s) it was commanded last tick."""
+
+    path: TrackedPath | TimedPath | None = None
     index: int = 0
+    cmd_vx: float = 0.0
+    cmd_vy: float = 0.0
 
 
 def merged_corners(points: Sequence[Point], min_leg: float) -> list[Point]:
@@ -375,3 +415,305 @@ def heading_and_speed(
     c = math.cos(turn)
     sn = math.sin(turn)
     return ux * c - uy * sn, ux * sn + uy * c, v_prof, left, k, cross
+
+
+def bezier_at(p: Sequence[Point], u: float) -> Point:
+    """The cubic Bezier curve p0..p3 at the parameter ``u``."""
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = p
+    w = 1.0 - u
+    b0 = w * w * w
+    b1 = 3.0 * u * w * w
+    b2 = 3.0 * u * u * w
+    b3 = u * u * u
+    return b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3, b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
+
+
+def bezier(p: Sequence[Point], n: int) -> tuple[list[float], list[float]]:
+    """``n + 1`` samples (uniform in the parameter) of the cubic Bezier curve p0..p3."""
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = p
+    weights = _BERNSTEIN.get(n)
+    if weights is None:
+        weights = _BERNSTEIN[n] = tuple(_bernstein(i / n) for i in range(n + 1))
+    xs = [b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 for b0, b1, b2, b3 in weights]
+    ys = [b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3 for b0, b1, b2, b3 in weights]
+    return xs, ys
+
+
+def _bernstein(u: float) -> tuple[float, float, float, float]:
+    w = 1.0 - u
+    return w * w * w, 3.0 * u * w * w, 3.0 * u * u * w, u * u * u
+
+
+# The cubic Bernstein weights at n + 1 samples, by n (``bezier`` samples few sizes).
+_BERNSTEIN: dict[int, tuple[tuple[float, float, float, float], ...]] = {}
+
+
+def curvatures(xs: Sequence[float], ys: Sequence[float]) -> list[float]:
+    """The curvature (1/mm) at every sample: of the circle through it and its two neighbours
+    (0 at the ends)."""
+    n = len(xs)
+    out = [0.0] * n
+    for k in range(1, n - 1):
+        ax = xs[k] - xs[k - 1]
+        ay = ys[k] - ys[k - 1]
+        bx = xs[k + 1] - xs[k]
+        by = ys[k + 1] - ys[k]
+        den = math.hypot(ax, ay) * math.hypot(bx, by) * math.hypot(ax + bx, ay + by)
+        if den > 1e-12:
+            out[k] = abs(2.0 * (ax * by - ay * bx)) / den
+    return out
+
+
+def friction_profile(
+    xs: Sequence[float],
+    ys: Sequence[float],
+    curv: Sequence[float],
+    accel: float,
+    v_max: float,
+    v0: float,
+) -> tuple[list[float], list[float], float]:
+    """(s mm, v m/s, time s): the time-optimal speed along the samples for a robot whose
+    acceleration is at most ``accel`` (m/s^2) as a vector (along the path and across it
+    together: a friction circle), at most ``v_max``, from ``v0`` to rest at the end."""
+    n = len(xs)
+    hypot = math.hypot
+    sqrt = math.sqrt
+    ds = [hypot(xs[k + 1] - xs[k], ys[k + 1] - ys[k]) * 2e-3 for k in range(n - 1)]  # 2 ds, m
+    a2 = accel * accel
+    kap = [c * 1e3 for c in curv]  # 1/m
+    top = v_max * v_max
+    # in squared speeds: the lateral acceleration w kappa, the rest of the circle along the path
+    w = [top if c * top <= accel else accel / c for c in kap]
+    w[-1] = 0.0
+    w[0] = min(w[0], v0 * v0)
+    for k in range(n - 2, -1, -1):
+        nxt = w[k + 1]
+        lat = nxt * kap[k + 1]
+        lim = nxt + ds[k] * sqrt(a2 - lat * lat if lat < accel else 0.0)
+        if lim < w[k]:
+            w[k] = lim
+    for k in range(1, n):
+        prev = w[k - 1]
+        lat = prev * kap[k - 1]
+        lim = prev + ds[k - 1] * sqrt(a2 - lat * lat if lat < accel else 0.0)
+        if lim < w[k]:
+            w[k] = lim
+    v = [sqrt(x) for x in w]
+    total = 0.0
+    s = [0.0] * n
+    for k in range(1, n):
+        d = ds[k - 1] * 0.5
+        s[k] = s[k - 1] + d * 1e3
+        mean = 0.5 * (v[k] + v[k - 1])
+        total += d / mean if mean > 1e-9 else math.inf
+    return s, v, total
+
+
+def timed_samples(
+    xs: Sequence[float],
+    ys: Sequence[float],
+    s: Sequence[float],
+    v: Sequence[float],
+    dt_s: float,
+    at_index: Callable[[float], Point] | None = None,
+) -> tuple[list[float], list[float]]:
+    """The position (mm) at every tick of ``dt_s`` along the profile (s, v), from the first
+    sample to the last (included). Between two samples the acceleration along the path is
+    constant."""
+    n = len(xs)
+    times = [0.0] * n
+    for k in range(1, n):
+        mean = 0.5 * (v[k] + v[k - 1])
+        times[k] = times[k - 1] + ((s[k] - s[k - 1]) * 1e-3 / mean if mean > 1e-9 else 0.0)
+    px = [xs[0]]
+    py = [ys[0]]
+    k = 0
+    j = 1
+    end = times[-1]
+    while j * dt_s < end:
+        t = j * dt_s
+        while k < n - 2 and times[k + 1] < t:
+            k += 1
+        seg_t = times[k + 1] - times[k]
+        if seg_t <= 1e-12:
+            u = 1.0
+        else:
+            tau = t - times[k]
+            # constant acceleration on the segment: the distance covered after tau
+            dv = v[k + 1] - v[k]
+            ds = v[k] * tau + 0.5 * dv / seg_t * tau * tau
+            seg_s = s[k + 1] - s[k]
+            u = min(max(ds * 1e3 / seg_s, 0.0), 1.0) if seg_s > 1e-9 else 1.0
+        if at_index is None:
+            px.append(xs[k] + u * (xs[k + 1] - xs[k]))
+            py.append(ys[k] + u * (ys[k + 1] - ys[k]))
+        else:
+            x, y = at_index(k + u)
+            px.append(x)
+            py.append(y)
+        j += 1
+    px.append(xs[-1])
+    py.append(ys[-1])
+    return px, py
+
+
+def bezier_path(
+    start: Point,
+    target: Point,
+    corners: Sequence[Point],
+    circles: Sequence[tuple[float, float, float]],
+    bounds: tuple[float, float, float, float],
+    zones: Sequence[PenaltyZone],
+    accel: float,
+    v_max: float,
+    velocity: tuple[float, float],
+) -> tuple[float, list[float], list[float], tuple[Point, Point, Point, Point], float] | None:
+    """The cubic Bezier curve from ``start`` to ``target`` with the shortest friction-circle
+    profile (``friction_profile``) that keeps out of every circle (x, y, r), inside ``bounds``
+    (x_min, x_max, y_min, y_max) and out of the keep-out rectangles: (time s, xs, ys, control
+    points, start speed m/s), or None when no curve tried is clear.
+
+    ``corners``, the corners of the rules' path, seed the search: control points on the lines
+    from the ends through the first and the last corner, at ``_BEZ_SEEDS`` times their
+    distance. Then the four control coordinates are searched one at a time (on ``_BEZ_SEARCH``
+    samples, the clearance grown by ``_BEZ_SEARCH_SLACK_MM`` where the ends leave room), the
+    step halving from ``_BEZ_STEP0_MM`` to ``_BEZ_STEP_MIN_MM``; the result on ``_BEZ_FINAL``
+    samples. The profile starts at the part of ``velocity`` (m/s) along the curve."""
+    sx, sy = start
+    tx, ty = target
+    vx, vy = velocity
+    # the coarse search's slack, less where a circle comes nearer the start or target
+    coarse = [
+        (ox, oy, r + max(min(_BEZ_SEARCH_SLACK_MM, math.hypot(sx - ox, sy - oy) - r - 0.5,
+                             math.hypot(tx - ox, ty - oy) - r - 0.5), 0.0))
+        for ox, oy, r in circles
+    ]  # fmt: skip
+    k1 = corners[0] if corners else target
+    k2 = corners[-1] if corners else start
+
+    def curve(q: Sequence[float]) -> tuple[Point, Point, Point, Point]:
+        return (sx, sy), (sx + q[0], sy + q[1]), (tx + q[2], ty + q[3]), (tx, ty)
+
+    def start_speed(q: Sequence[float]) -> float:
+        norm = math.hypot(q[0], q[1])
+        return max((vx * q[0] + vy * q[1]) / norm, 0.0) if norm > 1e-9 else 0.0
+
+    def cost(q: Sequence[float], n: int, check: Sequence[tuple[float, float, float]]) -> float:
+        pts = curve(q)
+        xs, ys = bezier(pts, n)
+        # the curve lies inside the box of its control points: only what meets it is checked
+        x0 = min(p[0] for p in pts)
+        x1 = max(p[0] for p in pts)
+        y0 = min(p[1] for p in pts)
+        y1 = max(p[1] for p in pts)
+        near = [c for c in check if x0 - c[2] < c[0] < x1 + c[2] and y0 - c[2] < c[1] < y1 + c[2]]
+        rects = [
+            z for z in zones if z.x_min < x1 and z.x_max > x0 and z.y_min < y1 and z.y_max > y0
+        ]
+        if not _clear(xs, ys, near, bounds, rects):
+            return math.inf
+        return friction_profile(xs, ys, curvatures(xs, ys), accel, v_max, start_speed(q))[2]
+
+    q: list[float] = []
+    best = math.inf
+    for lam in _BEZ_SEEDS:
+        seed = [lam * (k1[0] - sx), lam * (k1[1] - sy), lam * (k2[0] - tx), lam * (k2[1] - ty)]
+        c = cost(seed, _BEZ_SEARCH, coarse)
+        if c < best:
+            best, q = c, seed
+    if not q:
+        return None
+    step = _BEZ_STEP0_MM
+    while step >= _BEZ_STEP_MIN_MM:
+        moved = False
+        for i in range(4):
+            for d in (step, -step):
+                trial = list(q)
+                trial[i] += d
+                c = cost(trial, _BEZ_SEARCH, coarse)
+                if c < best:
+                    best, q, moved = c, trial, True
+        if not moved:
+            step *= 0.5
+    total = cost(q, _BEZ_FINAL, circles)
+    if not math.isfinite(total):
+        return None
+    pts = curve(q)
+    xs, ys = bezier(pts, _BEZ_FINAL)
+    return total, xs, ys, pts, start_speed(q)
+
+
+def _clear(
+    xs: Sequence[float],
+    ys: Sequence[float],
+    circles: Sequence[tuple[float, float, float]],
+    bounds: tuple[float, float, float, float],
+    zones: Sequence[PenaltyZone],
+) -> bool:
+    """True when every sample keeps out of every circle (x, y, r), inside ``bounds`` and every
+    segment out of every keep-out rectangle."""
+    x_min, x_max, y_min, y_max = bounds
+    for x, y in zip(xs, ys, strict=True):
+        if x < x_min or x > x_max or y < y_min or y > y_max:
+            return False
+    for ox, oy, r in circles:
+        r2 = r * r
+        for x, y in zip(xs, ys, strict=True):
+            dx = x - ox
+            dy = y - oy
+            if dx * dx + dy * dy < r2:
+                return False
+    for z in zones:
+        for k in range(len(xs) - 1):
+            if segment_hits_rect(xs[k], ys[k], xs[k + 1], ys[k + 1], z):
+                return False
+    return True
+
+
+def timed_command(
+    path: TimedPath,
+    t_ns: int,
+    x: float,
+    y: float,
+    vx: float,
+    vy: float,
+    last_vx: float,
+    last_vy: float,
+    accel: float,
+    target: Point,
+) -> tuple[float, float, float] | None:
+    """(command vx, vy m/s, the trajectory's own speed m/s) at time ``t_ns`` for a robot at
+    (x, y) (mm) moving at (vx, vy) (m/s) whose last command was (last_vx, last_vy), or None when
+    the robot is further than ``_TIME_OFF_MM`` from where the trajectory is now.
+
+    The command acts a tick late: it is the trajectory's velocity over the tick after next plus
+    ``_TIME_GAIN`` times the error between where the trajectory is at the next tick and where the
+    robot will be then (its velocity turned toward the last command at ``accel``, m/s^2). Past
+    the trajectory's end the error is to ``target``: a goal moved by a few mm keeps its path."""
+    px, py = path.px, path.py
+    last = len(px) - 1
+    dt = path.dt_ns * 1e-9
+    j = max(round((t_ns - path.t0_ns) / path.dt_ns), -1)
+    now = min(max(j, 0), last)
+    if math.hypot(px[now] - x, py[now] - y) > _TIME_OFF_MM:
+        return None
+    # where the robot will be at the next tick
+    dvx = last_vx - vx
+    dvy = last_vy - vy
+    dn = math.hypot(dvx, dvy)
+    lim = accel * dt
+    if dn > lim:
+        dvx *= lim / dn
+        dvy *= lim / dn
+    nx = x + (vx + dvx) * dt * 1e3
+    ny = y + (vy + dvy) * dt * 1e3
+    # sample i is where the robot should be at t0 + i dt: at the next tick sample j + 1
+    i0 = min(max(j + 1, 0), last)
+    i1 = min(i0 + 1, last)
+    fx = (px[i1] - px[i0]) / dt * 1e-3
+    fy = (py[i1] - py[i0]) / dt * 1e-3
+    # past the end, toward the target as it is now (a goal moved a little keeps its path)
+    ax, ay = target if i0 >= last else (px[i0], py[i0])
+    cx = fx + _TIME_GAIN * (ax - nx) * 1e-3
+    cy = fy + _TIME_GAIN * (ay - ny) * 1e-3
+    return cx, cy, math.hypot(fx, fy)
