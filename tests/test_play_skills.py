@@ -172,6 +172,9 @@ def placement_referee(target: tuple[float, float]) -> Callable[[Loop], bytes]:
         # inside the opponent's defense area: the rules let the placer in (it stopped at the
         # area's edge, 430 mm from the ball, until the placement failed)
         ((2000.0, 1000.0), (4400.0, 700.0), (3200.0, 700.0)),
+        # a long carry (3.2 m, from a bench match): carried at full speed the ball left the
+        # dribbler as the robot slowed, rolled on and the placement failed
+        ((-2100.0, -3560.0), (-1620.0, -4190.0), (1530.0, -3540.0)),
     ],
 )
 def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it(
@@ -196,9 +199,20 @@ def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it(
             return True
         return False
 
-    assert loop.run(15.0, placed, referee=referee), "the ball was not placed within 15 s"
+    carried: list[float] = []
+
+    def placed_slowly(lp: Loop) -> bool:
+        b = lp.sim.ball_state()
+        assert b is not None
+        if lp.outputs and any(i.phase == "carry" for i in lp.outputs[-1].intents):
+            carried.append(math.hypot(b.vx, b.vy))
+        return placed(lp)
+
+    assert loop.run(15.0, placed_slowly, referee=referee), "the ball was not placed within 15 s"
     phases = [i.phase for o in loop.outputs for i in o.intents if i.robot_id == 1]
     assert "carry" in phases and "release" in phases and phases[-1] == "leave"
+    # carried under 1.5 m/s (at up to 3 m/s a swerve or a brake lost the ball in matches)
+    assert carried and max(carried) < 1.5, max(carried)
 
 
 @pytest.mark.parametrize("target", [(2500.0, -3500.0), (2216.0, -3500.0)])

@@ -82,3 +82,23 @@ def test_intents_reach_the_record_and_the_scene() -> None:
     update = build_scene(rec)
     texts = [t.text for e in update.entities for t in e.texts]
     assert any(t.startswith("attacker ") for t in texts) and any("keeper" in t for t in texts)
+
+
+def test_our_free_kick_is_never_a_dribble() -> None:
+    # the opponents stand 850 mm round the ball (the rules keep them away at our restart): in
+    # play the attacker would push the ball on with soft kicks (nobody near), but a free
+    # kick's kicker may touch the ball only once, so the restart kicks it properly
+    cfg = load_config(["sim"])
+    ball = (-2000.0, 0.0)
+    own = tuple(RobotState(i, -5500.0 + 300.0 * i, -3500.0, 0.0) for i in range(6))
+    ring = [(ball[0] + 850.0 * math.cos(a), 850.0 * math.sin(a)) for a in (0.0, 0.8, -0.8)]
+    opp = tuple(RobotState(i, x, y, math.pi) for i, (x, y) in enumerate([*ring, (5800.0, 0.0)]))
+    w = WorldState(0, own, opp, BallState(*ball), cfg.geometry)
+    ids = [r.id for r in own]
+    skills = {}
+    for state in ("running", "free_kick_ours"):
+        layer = GameLayer(cfg.play, cfg.planner.heading_gain)
+        _, intents = layer.step(w, GameState(state, keeper_id=0), ids)
+        skills[state] = next(i.skill for i in intents if i.role == "attacker")
+    assert skills["running"] == "dribble"
+    assert skills["free_kick_ours"] in ("pass", "chip", "shot", "advance")

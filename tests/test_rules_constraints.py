@@ -148,6 +148,44 @@ def test_a_robot_inside_the_stop_disc_leaves_it_straight_out_and_well_past_its_e
     assert math.isclose(x, 1000.0, abs_tol=1e-6) and r + 290.0 < y < r + 310.0
 
 
+def test_a_robot_leaving_the_disc_aims_short_of_robots_standing_round_it() -> None:
+    # opponents ringed round the ball at 800 mm (as the baseline keeps in STOP): the point 300 mm
+    # past the edge lies in among them, where the planner finds no way and waits inside; the
+    # goal falls back toward the edge, to the first point 300 mm clear of every other robot
+    c = _c("stop", ball=(1000.0, 0.0))
+    r = 500.0 + RR + RULES.margin_mm
+    robot = (1000.0, 400.0)
+    ring = [(1000.0 + 800.0 * math.cos(a), 800.0 * math.sin(a)) for a in (1.2, 1.57, 1.94)]
+    alone = legal_goal((-3000.0, 0.0), robot, c, FIELD)
+    crowded = legal_goal((-3000.0, 0.0), robot, c, FIELD, [robot, *ring])
+    assert alone is not None and crowded is not None
+    assert alone[1] > r + 290.0  # without them: 300 mm on, as before
+    assert r - 1.0 <= crowded[1] < r + 160.0  # with them: 150 mm on at most, still outside
+    assert violated(*crowded, c, robot_box(c, FIELD)) == []
+    # the robot itself (a point equal to it) is not another robot
+    assert legal_goal((-3000.0, 0.0), robot, c, FIELD, [robot]) == alone
+
+
+def test_robots_may_use_the_boundary_but_the_penalty_keeper_stays_on_its_line() -> None:
+    # a ball in a corner: the point behind it lies over the lines; robots may drive there
+    # (no rule keeps them inside), up to the walls
+    corner = (-FIELD.half_length + 200.0, FIELD.half_width - 200.0)
+    c = _c("running", ball=corner)
+    out = legal_goal((-FIELD.half_length - 100.0, FIELD.half_width + 100.0), (0.0, 0.0), c, FIELD)
+    assert out == (-FIELD.half_length - 100.0, FIELD.half_width + 100.0)
+    far = legal_goal((-FIELD.half_length - 5000.0, 3000.0), (0.0, 0.0), c, FIELD)
+    assert far is not None and far[0] > -FIELD.half_length - FIELD.boundary_width_goal_line
+    # but not into a goal or behind it: in front of the goal line there, as before (ours: the
+    # keeper, who may enter our defense area)
+    keeper_c = _c("running", robot=0, ball=corner)
+    for x, cc in ((-FIELD.half_length - 100.0, keeper_c), (FIELD.half_length + 300.0, c)):
+        out = legal_goal((x, 200.0), (0.0, 0.0), cc, FIELD)
+        assert out is not None and abs(abs(out[0]) - (FIELD.half_length - RR)) <= 1.0, out
+        assert "goal_frames" in cc.names
+    keeper = _c("penalty_theirs", robot=0, ball=(-FIELD.half_length + 8000.0, 0.0))
+    assert not keeper.on_surface
+
+
 def test_their_kickoff_own_half_outside_circle_ours_lets_the_kicker_in() -> None:
     c = _c("kickoff_theirs_prepare")
     x, y = legal_goal((300.0, 200.0), (-2000.0, 0.0), c, FIELD)  # type: ignore[misc]

@@ -24,7 +24,8 @@ from ..settings import RulesSettings
 from .game import GameState
 
 EPS = 1.0  # a projected point lands this far inside the legal side of a boundary (mm)
-WALL_MM = 20.0  # the air our ball placer keeps from the field's walls
+WALL_MM = 20.0  # the air a robot keeps from the field's walls
+GOAL_WALL_MM = 20.0  # the goal frame's side walls are this thick (RULES.md: 20 mm)
 INF = math.inf
 
 # The rules' own distances (RULES.md): mm from the robot's nearest side.
@@ -33,6 +34,10 @@ DEFENSE_AREA_MM = 200.0
 PENALTY_BEHIND_MM = 1000.0
 NO_TOUCH_MM = 50.0  # a kicker waiting for NORMAL_START keeps this much air to the ball
 ESCAPE_ON_MM = 300.0  # a robot leaving a keep-out shape aims this far past its edge
+# ... or less, down to the edge, where that point is nearer another robot than this (centre to
+# centre, mm: the planner's expanded circle): a goal inside a crowd leaves the planner no way
+ESCAPE_CLEAR_MM = 300.0
+ESCAPE_STEPS_MM = (ESCAPE_ON_MM, 150.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,7 +108,7 @@ class Constraints:
     opponent_area_mm: float = 0.0  # centre distance the planner keeps from the opponent area
     goal_override: tuple[float, float] | None = None  # where the rules send it (leaving the field)
     field_inset: float | None = None  # how far inside the field lines the centre stays (None: r)
-    on_surface: bool = False  # may use the boundary as well (our placer): surface_box
+    on_surface: bool = False  # may use the boundary as well: surface_box
     may_enter_opponent_area: bool = False  # our placer (RULES.md §7)
     may_touch_ball: bool = True  # False: the kicker and the dribbler are disarmed
     escape_margin: float = 0.0  # a robot deeper than this inside a keep-out shape leaves it first
@@ -155,7 +160,7 @@ def constraints_for(
     if state.startswith("kickoff") and not game.ball_in_play:
         _kickoff(state, kicker, ball, field, rules, names, out, keep_in)
     inset = None
-    surface = False
+    placer = False
     if state.startswith("penalty"):
         _penalty(game, keeper, kicker, ball, field, rules, names, out, keep_in)
         if any(k.name == "keeper_on_goal_line" for k in keep_in):
@@ -167,9 +172,7 @@ def constraints_for(
         else:
             may_enter = True
             names.append("placer")
-            # the ball may lie outside the field lines, by the wall: the placer may use the
-            # boundary too (surface_box)
-            surface = True
+            placer = True
     if not may_enter:
         a = field.own_penalty_area()
         g = rr + m
@@ -185,6 +188,8 @@ def constraints_for(
                 a.y_max + opp_mm,
             )
         )
+    if inset is None:
+        out += _goal_frames(field)
     names += [s.name for s in out if s.name not in names]
     names += [k.name for k in keep_in]
     touch = _may_touch(state, game.ball_in_play, kicker)
@@ -198,11 +203,36 @@ def constraints_for(
         may_enter_own_area=may_enter,
         opponent_area_mm=opp_mm,
         field_inset=inset,
-        on_surface=surface,
-        may_enter_opponent_area=surface,
+        # robots may cross the field lines (RULES.md has no rule against it): the boundary is
+        # room to get behind a ball in a corner or to leave the ball's disc by a line; only a
+        # rule that puts a robot on a line (the penalty keeper) keeps it to the field box
+        on_surface=inset is None,
+        may_enter_opponent_area=placer,
         escape_margin=m,
         may_touch_ball=touch,
     )
+
+
+def _goal_frames(field: FieldGeometry) -> list[KeepOut]:
+    """Keep-out boxes round both goals behind their lines: a robot may use the boundary
+    (:func:`surface_box`), but not the goal itself or the space behind it, which the frame
+    closes off from the field (its centre stays the radius in front of the goal line there,
+    as inside the field box, and a radius and ``GOAL_WALL_MM`` clear of the side walls)."""
+    memo = _goal_frames_memo
+    if memo and memo[0][0] is field:
+        return memo[0][1]
+    rr = field.robot_radius
+    hl = field.half_length
+    w = field.goal_width / 2.0 + GOAL_WALL_MM + rr
+    frames: list[KeepOut] = [
+        Box("goal_frames", -INF, -hl + rr, -w, w),
+        Box("goal_frames", hl - rr, INF, -w, w),
+    ]
+    memo[:] = [(field, frames)]
+    return frames
+
+
+_goal_frames_memo: list[tuple[FieldGeometry, list[KeepOut]]] = []
 
 
 def _may_touch(state: str, in_play: bool, kicker: bool) -> bool:
@@ -339,20 +369,28 @@ def field_box(field: FieldGeometry, inset: float | None = None) -> Box:
 
 
 def robot_box(c: Constraints, field: FieldGeometry) -> Box | None:
-    """Where the robot's centre may be under ``c``: the field box (:func:`field_box`), the
-    whole surface for our placer (:func:`surface_box`), anywhere (None) when the rules send it
-    off the field."""
+    """Where the robot's centre may be under ``c``: the whole surface (:func:`surface_box`),
+    the field box (:func:`field_box`) when a rule puts it on a line, anywhere (None) when the
+    rules send it off the field."""
     if c.goal_override is not None:
         return None
     return surface_box(field) if c.on_surface else field_box(field, c.field_inset)
 
 
 def surface_box(field: FieldGeometry) -> Box:
-    """Where our ball placer's centre may be: the whole field surface, boundary included, its
-    side ``WALL_MM`` from the walls (a ball lying against a wall is still fetched)."""
+    """Where a robot's centre may be off the lines: the whole field surface, boundary included,
+    its side ``WALL_MM`` from the walls (a ball lying against a wall is still fetched)."""
+    memo = _surface_box_memo
+    if memo and memo[0][0] is field:
+        return memo[0][1]
     g = field.outer_area()
     r = field.robot_radius + WALL_MM
-    return Box("field", g.x_min + r, g.x_max - r, g.y_min + r, g.y_max - r)
+    box = Box("field", g.x_min + r, g.x_max - r, g.y_min + r, g.y_max - r)
+    memo[:] = [(field, box)]
+    return box
+
+
+_surface_box_memo: list[tuple[FieldGeometry, Box]] = []
 
 
 # The last field box, with the field (identity: frozen) and inset it was built for: every robot of a
@@ -379,10 +417,12 @@ def legal_goal(
     robot: tuple[float, float],
     c: Constraints,
     field: FieldGeometry,
+    others: Sequence[tuple[float, float]] = (),
 ) -> tuple[float, float] | None:
     """Where the robot should go: ``goal`` if it breaks nothing, else the nearest point that
     breaks nothing; when the robot stands inside a keep-out shape, the nearest point that gets
-    it out (the shortest way). None when no point satisfies every constraint."""
+    it out (the shortest way), a little further on where that stays clear of ``others`` (the
+    centres of the other robots; a point equal to ``robot`` is the robot itself, skipped)."""
     fbox = robot_box(c, field)
     if c.goal_override is not None:
         goal = c.goal_override
@@ -396,16 +436,28 @@ def legal_goal(
         # that point lies just past the shape's edge: a goal so near would have the planner
         # crawl out (its speed cap falls with the distance to the goal); the same way on, a
         # little further (kept on the field: by a line the way out runs along it), if that
-        # is legal too
+        # is legal too and not in among other robots (the planner would find no way there
+        # and wait inside the shape); the one clearest of them when each is crowded
         ux, uy = best[0] - rx, best[1] - ry
         n = math.hypot(ux, uy)
         if n > EPS:
-            fx, fy = best[0] + ux / n * ESCAPE_ON_MM, best[1] + uy / n * ESCAPE_ON_MM
-            if fbox is not None:
-                fx = min(max(fx, fbox.x_min), fbox.x_max)
-                fy = min(max(fy, fbox.y_min), fbox.y_max)
-            if not violated(fx, fy, c, fbox):
-                return fx, fy
+            chosen, room = best, -INF
+            for step in ESCAPE_STEPS_MM:
+                fx, fy = best[0] + ux / n * step, best[1] + uy / n * step
+                if fbox is not None:
+                    fx = min(max(fx, fbox.x_min), fbox.x_max)
+                    fy = min(max(fy, fbox.y_min), fbox.y_max)
+                if step > 0.0 and violated(fx, fy, c, fbox):
+                    continue
+                gap = min(
+                    (math.hypot(fx - ox, fy - oy) for ox, oy in others if (ox, oy) != robot),
+                    default=INF,
+                )
+                if gap >= ESCAPE_CLEAR_MM:
+                    return (fx, fy) if step > 0.0 else best
+                if gap > room:
+                    chosen, room = ((fx, fy) if step > 0.0 else best), gap
+            return chosen
     return best
 
 

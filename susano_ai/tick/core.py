@@ -407,6 +407,8 @@ class TickCore:
         improved = self._cfg.planner.mode == "improved" and self._plan is plan
         planned: dict[int, tuple[float, float]] | None = {} if improved else None
         limits_of: dict[tuple[bool, bool, int | None], Limits] = {}
+        # every robot's centre: a robot leaving a keep-out shape aims clear of the others
+        centres = [(r.x, r.y) for r in world.own] + [(r.x, r.y) for r in world.opponents]
         for robot in world.own:
             if robot.id not in wanted:
                 continue
@@ -428,7 +430,7 @@ class TickCore:
             target = c.goal_override or ((goal.x, goal.y) if goal is not None else None)
             legal = None
             if target is not None and not c.stop and robot.id not in stale:
-                legal = legal_goal(target, (robot.x, robot.y), c, f)
+                legal = legal_goal(target, (robot.x, robot.y), c, f, centres)
                 if legal is None:
                     active[robot.id] = (*c.names, "no_legal_point")
             if legal is None:

@@ -200,8 +200,8 @@ class GameLayer:
             act = skills.receive(ctx, attacker, (b.x + ux * COVER_MM, b.y + uy * COVER_MM))
             acts[rid] = Act(act.goal, "cover", act.phase, act.target)
         elif state == "running" or (state in RESTARTS_OURS and state != "penalty_ours"):
-            choice = self._choose(ctx, world, attacker, robots, roles)
             kicker = state in RESTARTS_OURS
+            choice = self._choose(ctx, world, attacker, robots, roles, restart=kicker)
             acts[rid] = skills.get_ball(
                 ctx, attacker, choice.aim, phase, kick=choice.kick, chip=choice.chip,
                 tolerance=choice.tolerance, kicker=kicker, name=choice.kind,
@@ -443,8 +443,12 @@ class GameLayer:
         attacker: RobotState,
         robots: Sequence[RobotState],
         roles: dict[int, str],
+        *,
+        restart: bool = False,
     ) -> Choice:
-        """Shot, pass, chip or advance, from the scored evaluation (docs/play.md)."""
+        """Shot, pass, chip or advance, from the scored evaluation (docs/play.md). At our
+        ``restart`` the opponents stand (the rules keep them away): a pass counts them from
+        rest, and there is no dribbling (the kicker may touch the ball only once)."""
         s = self._s
         f = world.field
         b = ctx.ball
@@ -487,7 +491,8 @@ class GameLayer:
                                 s.max_kick_speed) + arrive) / 2.0
                 for x, y in zip(px.tolist(), py.tolist(), strict=True)
             ])  # fmt: skip
-            margin = pass_margin(b.x, b.y, px, py, opp, average, s.robot_speed, reach)
+            accel = s.shot_keeper_accel if restart else 0.0
+            margin = pass_margin(b.x, b.y, px, py, opp, average, s.robot_speed, reach, accel)
             value = self._spot_values(mates)
             if value is None:
                 value = spot_scores(px, py, b.x, b.y, opp, f, s.robot_speed)
@@ -504,7 +509,7 @@ class GameLayer:
         pressed = (
             opp.shape[0] > 0 and float(np.min(np.hypot(opp[:, 0] - b.x, opp[:, 1] - b.y))) < 800.0
         )
-        if not pressed:
+        if not pressed and not restart:
             # nobody near: push it on with soft kicks until a shot or a pass opens
             return Choice("dribble", aim, kick=s.dribble_kick_speed, tolerance=0.15)
         chip = self._chip(ctx, world, aim)

@@ -20,6 +20,7 @@ from .geometry import intercept, unit, wrap
 
 BALL_MOVING = 0.3  # m/s: slower than this the ball counts as lying
 WALL_NEAR_MM = 200.0  # a ball this near a side of the placer's box lies by that wall
+CARRY_LEAD_MM = 450.0  # a placer carrying the ball aims at most this far ahead of itself
 
 
 @dataclass(frozen=True, slots=True)
@@ -302,6 +303,12 @@ def place(
         theta = robot.theta
         if ahead and off > 300.0:
             theta = math.atan2(spot[1] - robot.y, spot[0] - robot.x)
+        # the goal at most CARRY_LEAD_MM ahead: the planner's distance cap then carries the ball
+        # at about 1.1 m/s (carried at up to 3 m/s, a swerve or a brake lost it in matches)
+        gx, gy = x - robot.x, y - robot.y
+        lead = math.hypot(gx, gy)
+        if lead > CARRY_LEAD_MM:
+            x, y = robot.x + gx / lead * CARRY_LEAD_MM, robot.y + gy / lead * CARRY_LEAD_MM
         return Act(Goal(x, y, theta, True, True, dribbler=1.0), "place", "carry", spot)
     dx, dy = unit(spot[0] - b.x, spot[1] - b.y) if off >= 1.0 else (1.0, 0.0)
     bx_, by_ = b.x - dx * (s.behind_mm + 60.0), b.y - dy * (s.behind_mm + 60.0)
