@@ -148,20 +148,33 @@ def test_a_robot_inside_the_stop_disc_leaves_it_straight_out_and_well_past_its_e
     assert math.isclose(x, 1000.0, abs_tol=1e-6) and r + 290.0 < y < r + 310.0
 
 
-def test_a_robot_leaving_the_disc_aims_short_of_robots_standing_round_it() -> None:
+def test_a_robot_leaving_the_disc_aims_clear_of_robots_standing_round_it() -> None:
     # opponents ringed round the ball at 800 mm (as the baseline keeps in STOP): the point 300 mm
-    # past the edge lies in among them, where the planner finds no way and waits inside; the
-    # goal falls back toward the edge, to the first point 300 mm clear of every other robot
+    # past the edge straight out lies in among them, where the planner finds no way and waits
+    # inside the disc; the goal goes round to a gap in the ring, or, in a closed ring, to the
+    # tried point with the most room
     c = _c("stop", ball=(1000.0, 0.0))
     r = 500.0 + RR + RULES.margin_mm
     robot = (1000.0, 400.0)
-    ring = [(1000.0 + 800.0 * math.cos(a), 800.0 * math.sin(a)) for a in (1.2, 1.57, 1.94)]
+
+    def ring(angles: list[float]) -> list[tuple[float, float]]:
+        return [(1000.0 + 800.0 * math.cos(a), 800.0 * math.sin(a)) for a in angles]
+
     alone = legal_goal((-3000.0, 0.0), robot, c, FIELD)
-    crowded = legal_goal((-3000.0, 0.0), robot, c, FIELD, [robot, *ring])
-    assert alone is not None and crowded is not None
-    assert alone[1] > r + 290.0  # without them: 300 mm on, as before
-    assert r - 1.0 <= crowded[1] < r + 160.0  # with them: 150 mm on at most, still outside
-    assert violated(*crowded, c, robot_box(c, FIELD)) == []
+    assert alone is not None and alone[1] > r + 290.0  # without them: 300 mm on, as before
+    gap = ring([1.2, 1.57, 1.94])  # a gap to either side of straight up
+    turned = legal_goal((-3000.0, 0.0), robot, c, FIELD, [robot, *gap])
+    assert turned is not None
+    assert math.hypot(turned[0] - 1000.0, turned[1]) > r + 250.0  # still well out
+    assert min(math.hypot(turned[0] - x, turned[1] - y) for x, y in gap) >= 300.0
+    closed = ring([k * math.tau / 12 for k in range(12)])
+    near = legal_goal((-3000.0, 0.0), robot, c, FIELD, [robot, *closed])
+    assert near is not None and violated(*near, c, robot_box(c, FIELD)) == []
+    # the tried point with the most room: more than on the disc's edge straight out
+    edge = (1000.0, r)
+    assert min(math.hypot(near[0] - x, near[1] - y) for x, y in closed) > min(
+        math.hypot(edge[0] - x, edge[1] - y) for x, y in closed
+    )
     # the robot itself (a point equal to it) is not another robot
     assert legal_goal((-3000.0, 0.0), robot, c, FIELD, [robot]) == alone
 
@@ -176,9 +189,11 @@ def test_robots_may_use_the_boundary_but_the_penalty_keeper_stays_on_its_line() 
     far = legal_goal((-FIELD.half_length - 5000.0, 3000.0), (0.0, 0.0), c, FIELD)
     assert far is not None and far[0] > -FIELD.half_length - FIELD.boundary_width_goal_line
     # but not into a goal or behind it: in front of the goal line there, as before (ours: the
-    # keeper, who may enter our defense area)
+    # keeper, who may enter our defense area; theirs: our placer, who may enter theirs)
     keeper_c = _c("running", robot=0, ball=corner)
-    for x, cc in ((-FIELD.half_length - 100.0, keeper_c), (FIELD.half_length + 300.0, c)):
+    placer_c = _c("placement_ours", kicker=True, ball=corner, designated=(0.0, 0.0))
+    assert "placer" in placer_c.names
+    for x, cc in ((-FIELD.half_length - 100.0, keeper_c), (FIELD.half_length + 300.0, placer_c)):
         out = legal_goal((x, 200.0), (0.0, 0.0), cc, FIELD)
         assert out is not None and abs(abs(out[0]) - (FIELD.half_length - RR)) <= 1.0, out
         assert "goal_frames" in cc.names
@@ -218,6 +233,18 @@ def test_own_defense_area_only_for_the_keeper() -> None:
     x, y = legal_goal(inside, (0.0, 0.0), _c("running", robot=3), FIELD)  # type: ignore[misc]
     a = FIELD.own_penalty_area()
     assert not a.contains(x, y, RR)
+
+
+def test_in_play_the_centre_keeps_radius_and_margin_from_their_defense_area() -> None:
+    # a ball by their area: the attacker goes for it, but its centre stays 140 mm out (touching
+    # the ball while partly inside is ATTACKER_TOUCHED_BALL_IN_DEFENSE_AREA); our placer may in
+    a = FIELD.opponent_penalty_area()
+    c = _c("running", ball=(a.x_min - 100.0, 0.0))
+    assert "opponent_defense_area" in c.names
+    x, _ = legal_goal((a.x_min - 10.0, 0.0), (0.0, 0.0), c, FIELD)  # type: ignore[misc]
+    assert x <= a.x_min - RR - RULES.margin_mm
+    placer = _c("placement_ours", kicker=True, ball=(a.x_min + 300.0, 0.0), designated=(0.0, 0.0))
+    assert "opponent_defense_area" not in placer.names
 
 
 def test_excess_robots_highest_ids_first_never_the_keeper() -> None:

@@ -37,7 +37,10 @@ ESCAPE_ON_MM = 300.0  # a robot leaving a keep-out shape aims this far past its 
 # ... or less, down to the edge, where that point is nearer another robot than this (centre to
 # centre, mm: the planner's expanded circle): a goal inside a crowd leaves the planner no way
 ESCAPE_CLEAR_MM = 300.0
-ESCAPE_STEPS_MM = (ESCAPE_ON_MM, 150.0, 0.0)
+# The ways out tried, in order: this far past the edge (mm), and out of a disc also this much
+# round it (rad: opponents keeping their own distance ring the ball, with gaps)
+ESCAPE_STEPS_MM = (ESCAPE_ON_MM, 150.0)
+ESCAPE_TURNS = (0.0, 0.4, -0.4, 0.8, -0.8)
 
 
 @dataclass(frozen=True, slots=True)
@@ -187,6 +190,14 @@ def constraints_for(
                 a.y_min - opp_mm,
                 a.y_max + opp_mm,
             )
+        )
+    elif not placer:
+        # an attacker touching the ball while partly inside their defense area commits a foul
+        # (RULES.md): the centre keeps the radius and the margin from it
+        a = field.opponent_penalty_area()
+        g = rr + m
+        out.append(
+            Box("opponent_defense_area", a.x_min - g, a.x_max + INF, a.y_min - g, a.y_max + g)
         )
     if inset is None:
         out += _goal_frames(field)
@@ -437,28 +448,54 @@ def legal_goal(
         # crawl out (its speed cap falls with the distance to the goal); the same way on, a
         # little further (kept on the field: by a line the way out runs along it), if that
         # is legal too and not in among other robots (the planner would find no way there
-        # and wait inside the shape); the one clearest of them when each is crowded
+        # and wait inside the shape), else as far out a little round a disc to either side
+        # (opponents keeping their own distance ring the ball, with gaps), else nearer the
+        # edge (:func:`_escape_points`); the one clearest of them when each is crowded
         ux, uy = best[0] - rx, best[1] - ry
         n = math.hypot(ux, uy)
         if n > EPS:
+            disc = next(
+                (s for s in c.keep_out if isinstance(s, Disc) and _inside_shrunk(s, d, rx, ry)),
+                None,
+            )
             chosen, room = best, -INF
-            for step in ESCAPE_STEPS_MM:
-                fx, fy = best[0] + ux / n * step, best[1] + uy / n * step
+            for fx, fy in _escape_points(best, (ux / n, uy / n), disc):
                 if fbox is not None:
                     fx = min(max(fx, fbox.x_min), fbox.x_max)
                     fy = min(max(fy, fbox.y_min), fbox.y_max)
-                if step > 0.0 and violated(fx, fy, c, fbox):
+                if (fx, fy) != best and violated(fx, fy, c, fbox):
                     continue
                 gap = min(
                     (math.hypot(fx - ox, fy - oy) for ox, oy in others if (ox, oy) != robot),
                     default=INF,
                 )
                 if gap >= ESCAPE_CLEAR_MM:
-                    return (fx, fy) if step > 0.0 else best
+                    return fx, fy
                 if gap > room:
-                    chosen, room = ((fx, fy) if step > 0.0 else best), gap
+                    chosen, room = (fx, fy), gap
             return chosen
     return best
+
+
+def _escape_points(
+    best: tuple[float, float], u: tuple[float, float], disc: Disc | None
+) -> list[tuple[float, float]]:
+    """The goals a robot leaving a keep-out shape tries, in order (:func:`legal_goal`): from
+    the nearest legal point ``best`` on its edge, ``ESCAPE_STEPS_MM`` further along the way
+    out ``u`` (a unit vector), out of a ``disc`` also as far out at ``ESCAPE_TURNS`` round it;
+    ``best`` itself last."""
+    out: list[tuple[float, float]] = []
+    for step in ESCAPE_STEPS_MM:
+        if disc is None:
+            out.append((best[0] + u[0] * step, best[1] + u[1] * step))
+            continue
+        r = math.hypot(best[0] - disc.x, best[1] - disc.y) + step
+        a0 = math.atan2(best[1] - disc.y, best[0] - disc.x)
+        out += [
+            (disc.x + r * math.cos(a0 + t), disc.y + r * math.sin(a0 + t)) for t in ESCAPE_TURNS
+        ]
+    out.append(best)
+    return out
 
 
 def _nearest_legal(

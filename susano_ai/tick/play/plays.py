@@ -52,6 +52,9 @@ WAIT_MM = 900.0  # the attacker's distance from the ball while it may not play i
 NEAR_BALL_MM = 700.0  # nearer the ball than this (the rules' 590 plus margins), step out first
 SCORE_EVERY = 8  # ticks between two scorings of the supporter grid
 SHOT_AVERAGE = 0.9  # a shot's average speed on its way, as a share of its kick speed
+# No pass to a mate nearer than this (mm): from a restart the kicker, going on to its spot, met
+# the ball of a 300 mm pass again before the mate did (a double touch)
+MIN_PASS_MM = 1000.0
 COVER_MM = 1300.0  # the ball in our defense area: the attacker waits this far out from it
 
 
@@ -497,7 +500,8 @@ class GameLayer:
             if value is None:
                 value = spot_scores(px, py, b.x, b.y, opp, f, s.robot_speed)
             value = value + np.array([0.3 if r.id == self._receiver else 0.0 for r in mates])
-            ok = (margin > 0.15) & (px > b.x - 1500.0)
+            far = np.hypot(px - b.x, py - b.y) >= MIN_PASS_MM
+            ok = (margin > 0.15) & (px > b.x - 1500.0) & far
             if np.any(ok):
                 j = int(np.argmax(np.where(ok, value, -np.inf)))
                 tx, ty = float(px[j]), float(py[j])
