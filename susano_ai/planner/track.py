@@ -330,22 +330,14 @@ def path_is_clear(
     """True when every sample keeps out of every clearance circle (shrunk, as the rules shrink
     them, to the target's distance minus 1 mm, or to the start's less ``_START_SLACK_MM``) and
     every segment out of every keep-out rectangle."""
+    discs: list[tuple[float, float, float]] = []
     for ox, oy, r, _e, _id in obstacles:
         r = min(r, math.hypot(tx - ox, ty - oy) - 1.0)
         start = math.hypot(start_x - ox, start_y - oy)
         if start < r + _START_SLACK_MM:  # a robot starting inside: may not close in much more
             r = start - _START_SLACK_MM
-        r2 = (r - 1.0) * (r - 1.0) if r > 1.0 else 0.0
-        for x, y in zip(xs, ys, strict=True):
-            dx = x - ox
-            dy = y - oy
-            if dx * dx + dy * dy < r2:
-                return False
-    for z in zones:
-        for k in range(len(xs) - 1):
-            if segment_hits_rect(xs[k], ys[k], xs[k + 1], ys[k + 1], z):
-                return False
-    return True
+        discs.append((ox, oy, (r - 1.0) * (r - 1.0) if r > 1.0 else 0.0))
+    return _samples_clear(xs, ys, discs, zones)
 
 
 def nearest(path: TrackedPath, x: float, y: float, start: int) -> tuple[int, float, float]:
@@ -656,8 +648,18 @@ def _clear(
     for x, y in zip(xs, ys, strict=True):
         if x < x_min or x > x_max or y < y_min or y > y_max:
             return False
-    for ox, oy, r in circles:
-        r2 = r * r
+    return _samples_clear(xs, ys, [(ox, oy, r * r) for ox, oy, r in circles], zones)
+
+
+def _samples_clear(
+    xs: Sequence[float],
+    ys: Sequence[float],
+    discs: Sequence[tuple[float, float, float]],
+    zones: Sequence[PenaltyZone],
+) -> bool:
+    """True when no sample lies inside a disc (x, y, squared radius) and no segment between
+    samples meets a keep-out rectangle."""
+    for ox, oy, r2 in discs:
         for x, y in zip(xs, ys, strict=True):
             dx = x - ox
             dy = y - oy
