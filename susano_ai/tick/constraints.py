@@ -34,8 +34,8 @@ DEFENSE_AREA_MM = 200.0
 PENALTY_BEHIND_MM = 1000.0
 NO_TOUCH_MM = 50.0  # a kicker waiting for NORMAL_START keeps this much air to the ball
 ESCAPE_ON_MM = 300.0  # a robot leaving a keep-out shape aims this far past its edge
-# ... or less, down to the edge, where that point is nearer another robot than this (centre to
-# centre, mm: the planner's expanded circle): a goal inside a crowd leaves the planner no way
+# ... where that point keeps this far from every other robot (centre to centre, mm: the
+# planner's expanded circle; a goal inside a crowd leaves the planner no way), else elsewhere
 ESCAPE_CLEAR_MM = 300.0
 # The ways out tried, in order: this far past the edge (mm), and out of a disc also this much
 # round it (rad: opponents keeping their own distance ring the ball, with gaps)
