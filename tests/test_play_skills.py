@@ -305,6 +305,41 @@ def test_in_stop_a_robot_a_rolling_ball_comes_at_gets_out_of_its_way(speed: floa
     assert closest > 590.0, closest
 
 
+@pytest.mark.parametrize("crowd", ["pinned", "ring"])
+def test_in_stop_a_robot_in_among_opponents_at_the_ball_still_gets_out(crowd: str) -> None:
+    # STOP with robot 1 at the ball and opponents standing round it: three close behind it on
+    # its straight way out ("pinned"), or a ring of 15 at 780 mm from the ball, the gaps
+    # between them narrower than a robot's way round by the planner's circles ("ring"). The
+    # planner found both sides closed there and waited inside the disc; the robot now drives
+    # the straight way out that passes clear (tick/escape.py): after the 2 s of grace it is
+    # never within 500 mm of the ball (590 between centres).
+    def ring(r: float, step_deg: int) -> list[tuple[float, float]]:
+        return [
+            (r * math.cos(math.radians(d)), r * math.sin(math.radians(d)))
+            for d in range(0, 360, step_deg)
+        ]
+
+    if crowd == "pinned":
+        start = (0.0, 300.0)
+        stand = [(0.0, 500.0), (200.0, 420.0), (-200.0, 420.0), *ring(800.0, 30)]
+    else:
+        start = (100.0, 250.0)
+        stand = ring(780.0, 24)
+    loop = Loop(
+        SimSetup(
+            own=(RobotStart(1, *start, math.pi / 2),),
+            opponents=tuple(OpponentStart(i, x, y) for i, (x, y) in enumerate(stand)),
+            ball=(0.0, 0.0),
+        ),
+        "referee.enabled=true",
+    )
+    loop.run(2.0, referee=_stop_referee)
+    closest = _closest_in_stop(loop, 3.0)
+    assert closest > 590.0, closest
+    notes = {d.note.split(":")[0] for out in loop.outputs for d in out.decisions}
+    assert "escape ball_500" in notes
+
+
 def _closest_in_stop(loop: Loop, seconds: float) -> float:
     """Robot 1's closest approach to the ball (centre to centre, mm) over ``seconds`` of
     STOP."""

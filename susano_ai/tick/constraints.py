@@ -37,10 +37,13 @@ ESCAPE_ON_MM = 300.0  # a robot leaving a keep-out shape aims this far past its 
 # ... where that point keeps this far from every other robot (centre to centre, mm: the
 # planner's expanded circle; a goal inside a crowd leaves the planner no way), else elsewhere
 ESCAPE_CLEAR_MM = 300.0
+# ... and the straight way there passes this far from every robot ahead on it (centre to
+# centre, mm: two radii and some air; out of a disc the robot drives that way, tick/escape.py)
+ESCAPE_PASS_MM = 220.0
 # The ways out tried, in order: this far past the edge (mm), and out of a disc also this much
 # round it (rad: opponents keeping their own distance ring the ball, with gaps)
 ESCAPE_STEPS_MM = (ESCAPE_ON_MM, 150.0)
-ESCAPE_TURNS = (0.0, 0.4, -0.4, 0.8, -0.8)
+ESCAPE_TURNS = (0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2)
 
 
 @dataclass(frozen=True, slots=True)
@@ -454,10 +457,7 @@ def legal_goal(
         ux, uy = best[0] - rx, best[1] - ry
         n = math.hypot(ux, uy)
         if n > EPS:
-            disc = next(
-                (s for s in c.keep_out if isinstance(s, Disc) and _inside_shrunk(s, d, rx, ry)),
-                None,
-            )
+            disc = escaping_disc(robot, c)
             chosen, room = best, -INF
             for fx, fy in _escape_points(best, (ux / n, uy / n), disc):
                 if fbox is not None:
@@ -465,16 +465,46 @@ def legal_goal(
                     fy = min(max(fy, fbox.y_min), fbox.y_max)
                 if (fx, fy) != best and violated(fx, fy, c, fbox):
                     continue
-                gap = min(
-                    (math.hypot(fx - ox, fy - oy) for ox, oy in others if (ox, oy) != robot),
-                    default=INF,
-                )
-                if gap >= ESCAPE_CLEAR_MM:
+                gap = _escape_gap(robot, (fx, fy), others)
+                if gap >= 0.0:
                     return fx, fy
                 if gap > room:
                     chosen, room = (fx, fy), gap
             return chosen
     return best
+
+
+def escaping_disc(robot: tuple[float, float], c: Constraints) -> Disc | None:
+    """The keep-out disc the robot stands in deeper than ``c.escape_margin`` (the rule's own
+    distance), which it is to leave first; None when it stands in none."""
+    rx, ry = robot
+    d = c.escape_margin
+    return next(
+        (s for s in c.keep_out if isinstance(s, Disc) and _inside_shrunk(s, d, rx, ry)), None
+    )
+
+
+def _escape_gap(
+    robot: tuple[float, float], point: tuple[float, float], others: Sequence[tuple[float, float]]
+) -> float:
+    """How clear a way out to ``point`` is (mm; >= 0: clear): the least of the point's distance
+    to the other robots over ``ESCAPE_CLEAR_MM`` and the straight way's distance to the robots
+    ahead on it (not those it leaves behind) over ``ESCAPE_PASS_MM``."""
+    rx, ry = robot
+    px, py = point
+    ux, uy = px - rx, py - ry
+    length2 = ux * ux + uy * uy
+    gap = INF
+    for ox, oy in others:
+        if (ox, oy) == robot:
+            continue
+        gap = min(gap, math.hypot(px - ox, py - oy) - ESCAPE_CLEAR_MM)
+        along = (ox - rx) * ux + (oy - ry) * uy
+        if along <= 0.0 or length2 < EPS:
+            continue  # behind the robot as it goes: left behind
+        t = min(along / length2, 1.0)
+        gap = min(gap, math.hypot(rx + ux * t - ox, ry + uy * t - oy) - ESCAPE_PASS_MM)
+    return gap
 
 
 def _escape_points(

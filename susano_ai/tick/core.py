@@ -41,9 +41,11 @@ from .constraints import (
     Disc,
     capsule_discs,
     constraints_for,
+    escaping_disc,
     excess_ranks,
     legal_goal,
 )
+from .escape import plan_escape
 from .game import GameState, GameTracker
 from .goals import ControlCommand, GoalBook
 from .ingest import Ingest
@@ -460,7 +462,14 @@ class TickCore:
                 # way out, and the ball as an obstacle would only block it (a robot between
                 # the ball and the lines waited there for ever)
                 limits = _outside_only(limits, robot, world, f)
-                if planned is None:
+                disc = escaping_disc((robot.x, robot.y), c)
+                if disc is not None:  # inside a rules' disc: the straight way out first
+                    new_state, decision = plan_escape(
+                        state, robot, goal, world, disc, limits, self._cfg.planner
+                    )
+                    if planned is not None:
+                        planned[robot.id] = planned_velocity(decision)
+                elif planned is None:
                     new_state, decision = self._plan(
                         state, robot, goal, world, f, limits, self._cfg.planner
                     )
