@@ -450,8 +450,9 @@ def legal_goal(
         # that point lies just past the shape's edge: a goal so near would have the planner
         # crawl out (its speed cap falls with the distance to the goal); the same way on, a
         # little further (kept on the field: by a line the way out runs along it), if that
-        # is legal too and not in among other robots (the planner would find no way there
-        # and wait inside the shape), else as far out a little round a disc to either side
+        # is legal too and neither it nor the straight way there is in among other robots
+        # (:func:`_escape_gap`; out of a disc the robot drives that way, tick/escape.py; the
+        # planner found no way through a crowd), else as far out round a disc to either side
         # (opponents keeping their own distance ring the ball, with gaps), else nearer the
         # edge (:func:`_escape_points`); the one clearest of them when each is crowded
         ux, uy = best[0] - rx, best[1] - ry

@@ -1,5 +1,6 @@
 """Leaving a keep-out disc the straight way: a robot that stands inside one of the rules' discs
-(the ball's 500 mm in STOP or at the opponent's restart, a free kick's clear distance) drives
+(the ball's 500 mm in STOP or at their free kick, the centre circle at their kick-off, the
+clear distance round the ball at a penalty) drives
 straight at the way out that the rules layer chose (``constraints.legal_goal`` picks one whose
 straight way passes clear of the robots ahead), without the planner's avoidance.
 
