@@ -18,7 +18,7 @@ from pathlib import Path
 from susano_ai.config import load_config
 from susano_ai.referee import RefereeDecoder, RefereeState
 from susano_ai.sim.core import SimulatorCore
-from susano_ai.sim.referee import MatchReferee
+from susano_ai.sim.referee import MatchReferee, Restart
 from susano_ai.sim.setup import OpponentStart, RobotStart, SimSetup
 from susano_ai.sim.simulator import TruthWriter
 from susano_ai.vision.multicast import open_multicast_receiver
@@ -201,6 +201,37 @@ def test_a_crash_at_2_m_s_is_a_foul_with_a_free_kick_in_the_ground_truth(tmp_pat
     assert all(abs(r["y"] - 2000.0) < 50.0 for r in crash["robots"])
     assert m.referee.teams["yellow"].fouls == 1
     assert lines[-1]["summary"]["yellow"]["fouls"] == {"BOT_CRASH_UNIQUE": 1}
+
+
+def test_a_penalty_ball_turned_back_is_no_goal_and_a_goal_kick_for_the_defenders() -> None:
+    # RULES.md §6: a penalty whose ball the keeper turns by 90 degrees or more is over, no goal
+    # (PENALTY_KICK_FAILED, then a goal kick for the defenders). Before, the penalty ran on for
+    # its 10 s, and the defenders' field robots, kept 1 m behind a ball that now rolled at them,
+    # were herded into the attackers' defense area (a traced ATTACKER_TOUCHED_BALL_IN_DEFENSE_AREA).
+    def penalty(turn: bool) -> Match:
+        m = Match(SimSetup(own=(), opponents=()))
+        m.run(2.5)  # the kick-off's FORCE_START: the game runs
+        spot = m.referee._penalty_spot("yellow")  # yellow attacks blue's goal (-x)
+        m.referee._stop_for(Restart("penalty", "yellow", spot), m.core.t_ns, m.core, [])
+        m.run(5.0, until=lambda: m.referee.command == "NORMAL_START")
+        assert m.referee.command == "NORMAL_START"
+        m.core.world.place_ball(spot[0] - 100.0, spot[1], -3.0, 0.0, roll=True)  # the kick
+        m.run(0.5)
+        if turn:  # the keeper sends it back the way it came
+            b = m.core.ball_state()
+            assert b is not None
+            m.core.world.place_ball(b.x, b.y, 2.0, 0.5, roll=True)
+        m.run(0.3)
+        return m
+
+    turned = penalty(turn=True)
+    failed = [e for e in turned.referee.events if e.type == "PENALTY_KICK_FAILED"]
+    assert len(failed) == 1 and failed[0].team == "yellow"
+    assert turned.referee.command == "STOP"
+    assert turned.states[-1].next_command == "DIRECT_FREE_BLUE"
+    straight = penalty(turn=False)  # the ball still rolls at the goal: the penalty goes on
+    assert not [e for e in straight.referee.events if e.type == "PENALTY_KICK_FAILED"]
+    assert straight.referee.phase == "penalty"
 
 
 def test_every_third_foul_is_a_yellow_card_that_lowers_max_allowed_bots() -> None:

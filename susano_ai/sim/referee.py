@@ -17,6 +17,9 @@ rule's restart spot, the ball placed by the simulator (``match.auto_placement``,
 through the core) or by that team (BALL_PLACEMENT with ``designated_position``, checked against
 ``match.placement_tolerance_mm``, at rest, within ``match.placement_timeout_s``; a failure gives
 the free kick and the placement to the other team, a second failure is placed by the simulator).
+A penalty kick (RULES.md §6) is PENALTY_KICK_FAILED, then a goal kick for the defenders, when its
+ball leaves the field outside the goal, rolls 90 degrees or more off the way it was kicked, or is
+still in play after ``match.penalty_s``.
 No progress (RULES.md §2): while the game runs (the ball in play, neither team restarting), the
 ball kept within 100 mm of one point for ``match.no_progress_s`` is NO_PROGRESS_IN_GAME (a
 "stoppage" event, not a foul): STOP, then FORCE_START with the ball where it lay, or at the
@@ -60,6 +63,9 @@ BALL_RADIUS = 21.5
 STOP_SPEED = 1.5  # m/s
 STOP_DISTANCE = 500.0  # mm from the robot's side to the ball
 GRACE_S = 2.0
+# A penalty kick's ball rolls "the way it was kicked" once this fast (m/s), and is turned when it
+# then rolls this fast at 90 degrees or more off that way (RULES.md §6).
+PENALTY_ROLL_SPEED = 0.5
 CRASH_SPEED = 1.5
 CRASH_DRAWN = 0.3
 MAX_KICK_SPEED = 6.5
@@ -283,6 +289,8 @@ class MatchReferee:
         self._touch: tuple[TeamColor, int] | None = None
         self._kicker: tuple[TeamColor, int] | None = None  # who took the restart
         self._kick_spot: tuple[float, float] | None = None
+        # a penalty kick's ball: the way it was kicked (vx, vy; None: not rolling yet)
+        self._penalty_way: tuple[float, float] | None = None
         self._restart_spot: tuple[float, float] | None = None
         self._in_play = True
         self._stop_flagged: set[tuple[str, TeamColor, int]] = set()
@@ -522,7 +530,7 @@ class MatchReferee:
         elif phase in (KICKOFF, FREE_KICK):
             self._restart_running(t_ns, core, out, due)
         elif phase == PENALTY:
-            if due:
+            if due or (self._in_play and self._penalty_turned(core)):
                 self._event(t_ns, "foul", "PENALTY_KICK_FAILED", self._kicking_team(), core)
                 defender = other_color(self._kicking_team() or "blue")
                 self._stop_for(
@@ -585,6 +593,7 @@ class MatchReferee:
         self._in_play = phase == RUNNING
         self._kicker = None
         self._kick_spot = None
+        self._penalty_way = None
         if self.stage.endswith("_PRE"):
             self.stage = self.stage[: -len("_PRE")]
             self._event(t_ns, "stage", self.stage, None, core)
@@ -636,6 +645,19 @@ class MatchReferee:
             self._in_play = True
             self.phase = RUNNING
             self.deadline_ns = None
+
+    def _penalty_turned(self, core: SimulatorCore) -> bool:
+        """A penalty kick in play whose ball now rolls 90 degrees or more off the way it was
+        kicked (RULES.md §6: the keeper turned it; the kicker may only move it toward the goal
+        under attack): no goal. The way it was kicked is the ball's direction when it first
+        rolls faster than ``PENALTY_ROLL_SPEED`` after the kick."""
+        ball = core.ball_state()
+        if ball is None or math.hypot(ball.vx, ball.vy) < PENALTY_ROLL_SPEED:
+            return False
+        if self._penalty_way is None:
+            self._penalty_way = (ball.vx, ball.vy)
+            return False
+        return ball.vx * self._penalty_way[0] + ball.vy * self._penalty_way[1] <= 0.0
 
     def _kicking_team(self) -> TeamColor | None:
         r = self.restart
