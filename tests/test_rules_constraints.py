@@ -334,3 +334,19 @@ def test_the_referees_max_allowed_bots_reaches_the_game_state() -> None:
     g = GameTracker("blue", 0, RULES, referee_enabled=True, referee_timeout_s=1.0)
     s = g.update(state, None, "negative", 0)
     assert s.max_allowed_bots == 4 and not s.can_place_ball
+
+
+def test_a_ball_in_play_inside_our_defense_area_is_the_keepers() -> None:
+    # a defender pushed into our area with the ball at its dribbler touched it from entirely
+    # inside (DEFENDER_IN_DEFENSE_AREA, a penalty): while the ball is in play inside our area,
+    # every robot but the keeper keeps 150 mm of air to it and is disarmed
+    inside = (-FIELD.half_length + 300.0, 200.0)
+    field_robot = _c("running", ball=inside, in_play=True)
+    assert "keeper_ball" in field_robot.names and not field_robot.may_touch_ball
+    r = 150.0 + RR + RULES.margin_mm
+    out = legal_goal(inside, (-3000.0, 0.0), field_robot, FIELD)
+    assert out is not None and math.hypot(out[0] - inside[0], out[1] - inside[1]) >= r - 1e-6
+    keeper = _c("running", robot=0, ball=inside, in_play=True)
+    assert "keeper_ball" not in keeper.names and keeper.may_touch_ball
+    outside = (-FIELD.half_length + FIELD.penalty_depth + 50.0, 200.0)
+    assert "keeper_ball" not in _c("running", ball=outside, in_play=True).names

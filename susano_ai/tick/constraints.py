@@ -32,6 +32,9 @@ INF = math.inf
 STOP_BALL_MM = 500.0
 DEFENSE_AREA_MM = 200.0
 PENALTY_BEHIND_MM = 1000.0
+# A ball in play inside our defense area is the keeper's: every other robot keeps this much air
+# to it (mm; a defender touching it from entirely inside is a penalty, DEFENDER_IN_DEFENSE_AREA)
+KEEPER_BALL_MM = 150.0
 NO_TOUCH_MM = 50.0  # a kicker waiting for NORMAL_START keeps this much air to the ball
 ESCAPE_ON_MM = 300.0  # a robot leaving a keep-out shape aims this far past its edge
 # ... where that point keeps this far from every other robot (centre to centre, mm: the
@@ -179,10 +182,16 @@ def constraints_for(
             may_enter = True
             names.append("placer")
             placer = True
+    touch = _may_touch(state, game.ball_in_play, kicker)
     if not may_enter:
         a = field.own_penalty_area()
         g = rr + m
         out.append(Box("own_defense_area", a.x_min - INF, a.x_max + g, a.y_min - g, a.y_max + g))
+        if touch and ball is not None and a.contains(*ball):
+            # the keeper's ball: a robot pushed into the area with it at its dribbler (traced:
+            # an opponent drove one in) touched it from entirely inside; it steps away, disarmed
+            out.append(Disc("keeper_ball", ball[0], ball[1], KEEPER_BALL_MM + rr + m))
+            touch = False
     if opp_mm > 0.0:
         a = field.opponent_penalty_area()
         out.append(
@@ -206,7 +215,6 @@ def constraints_for(
         out += _goal_frames(field)
     names += [s.name for s in out if s.name not in names]
     names += [k.name for k in keep_in]
-    touch = _may_touch(state, game.ball_in_play, kicker)
     if not touch:
         names.append("no_ball_handling")
     return Constraints(
