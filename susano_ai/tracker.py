@@ -42,10 +42,14 @@ _BALL_GATE_SPEED = 12000.0
 _INIT_SPEED_SD = 3000.0
 _INIT_OMEGA_SD = 10.0
 _NEVER_NS = 2**63  # later than any time
+_PI = math.pi
+# A filter's noise: the process noise of position and angle, the measurement noise of position
+# and angle (q, qa, r, ra), as :meth:`_Track.measure` takes it.
+_Noise = tuple[float, float, float, float]
 
 
 def _wrap(angle: float) -> float:
-    return (angle + math.pi) % _TWO_PI - math.pi
+    return (angle + _PI) % _TWO_PI - _PI
 
 
 class _Axis:
@@ -115,10 +119,16 @@ class _Track:
         self.last_seen_ns = t_ns
         self.outliers = 0
 
-    def advance(self, t_ns: int, q: float, qa: float) -> None:
-        """To ``t_ns`` (:meth:`_Axis.advance` for x and y at once, the same operations)."""
+    def measure(self, x: float, y: float, angle: float | None, t_ns: int, noise: _Noise) -> None:
+        """One accepted measurement at ``t_ns``: the filter advanced to it (x and y as
+        :meth:`_Axis.advance` does, at once), the position corrected (:meth:`_Axis.correct`
+        for x and y at once), the angle corrected with its innovation wrapped (or started,
+        the first time there is one). One method: it runs for every detection of every
+        camera."""
+        q, qa, r, ra = noise
         dt = (t_ns - self.t_ns) * 1e-9
-        if dt > 0.0:
+        a = self.a
+        if dt > 0.0:  # advance
             dt2 = dt * dt
             pv, vv = self.pv, self.vv
             self.px += self.vx * dt
@@ -126,12 +136,10 @@ class _Track:
             self.pp += 2.0 * dt * pv + dt2 * vv + q * dt2 * dt2 * 0.25
             self.pv = pv + (dt * vv + q * dt2 * dt * 0.5)
             self.vv = vv + q * dt2
-            self.a.advance(dt, qa)
-            self.a.p = _wrap(self.a.p)
+            a.advance(dt, qa)
+            a.p = (a.p + _PI) % _TWO_PI - _PI  # _wrap
             self.t_ns = t_ns
-
-    def correct(self, x: float, y: float, r: float) -> None:
-        """A position measurement (:meth:`_Axis.correct` for x and y at once)."""
+        # correct
         pp, pv = self.pp, self.pv
         s = pp + r
         k0 = pp / s
@@ -145,6 +153,16 @@ class _Track:
         self.vv -= k1 * pv
         self.pv = pv * (1.0 - k0)
         self.pp = pp * (1.0 - k0)
+        if angle is not None:
+            if self.has_angle:
+                a.correct((angle - a.p + _PI) % _TWO_PI - _PI, ra)  # the innovation, wrapped
+                a.p = (a.p + _PI) % _TWO_PI - _PI
+            else:
+                self.a = _Axis(angle, ra, _INIT_OMEGA_SD**2)
+                self.has_angle = True
+        self.outliers = 0
+        if t_ns > self.last_seen_ns:
+            self.last_seen_ns = t_ns
 
     def distance_to(self, x: float, y: float, t_ns: int) -> float:
         dt = max(0.0, (t_ns - self.t_ns) * 1e-9)
@@ -170,6 +188,8 @@ class Tracker:
         self._q = (tracker.robot_accel_noise * 1000.0) ** 2
         self._qa = tracker.robot_angular_accel_noise**2
         self._qb = (tracker.ball_accel_noise * 1000.0) ** 2
+        self._robot_noise: _Noise = (self._q, self._qa, self._r, self._ra)
+        self._ball_noise: _Noise = (self._qb, 0.0, self._r, self._ra)
         self._forget_ns = s_to_ns(tracker.forget_s)
         # No robot's last_seen_ns is below this (it only grows; a new filter lowers it).
         self._seen_floor_ns = _NEVER_NS
@@ -212,29 +232,7 @@ class Tracker:
                 self._seen_floor_ns = min(self._seen_floor_ns, t)
                 self.counts["robot_reset"] += 1
             return
-        self._correct(track, x, y, angle, t, self._q, self._qa)
-
-    def _correct(
-        self,
-        track: _Track,
-        x: float,
-        y: float,
-        angle: float | None,
-        t: int,
-        q: float,
-        qa: float,
-    ) -> None:
-        track.advance(t, q, qa)
-        track.correct(x, y, self._r)
-        if angle is not None:
-            if track.has_angle:
-                track.a.correct(_wrap(angle - track.a.p), self._ra)
-                track.a.p = _wrap(track.a.p)
-            else:
-                track.a = _Axis(angle, self._ra, _INIT_OMEGA_SD**2)
-                track.has_angle = True
-        track.outliers = 0
-        track.last_seen_ns = max(track.last_seen_ns, t)
+        track.measure(x, y, angle, t, self._robot_noise)
 
     def _update_ball(self, balls: tuple[DetectedBall, ...], t: int) -> None:
         track = self._ball
@@ -254,7 +252,7 @@ class Tracker:
                 self._ball = _Track(best.x, best.y, None, t, self._r, self._ra)
                 self.counts["ball_reset"] += 1
             return
-        self._correct(track, nearest.x, nearest.y, None, t, self._qb, 0.0)
+        track.measure(nearest.x, nearest.y, None, t, self._ball_noise)
 
     def _forget(self, t: int) -> None:
         limit = t - self._forget_ns
