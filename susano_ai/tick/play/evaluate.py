@@ -61,11 +61,22 @@ def _open(
     square below sees."""
     ox = opp[:, 0, None, None] - sx2  # (N, S, 1)
     oy = opp[:, 1, None, None] - sy2
-    s = np.minimum(np.maximum((ox * dx + oy * dy) / ll, 0.0), 1.0)
-    ex = ox - s * dx
-    ey = oy - s * dy
-    d2 = ex * ex + ey * ey  # (N, S, T)
-    return np.asarray(d2.min(axis=0) > clear * clear)
+    # the operations of s = min(max((ox dx + oy dy) / ll, 0), 1), ex = ox - s dx,
+    # ey = oy - s dy and d2 = ex ex + ey ey, each into an array of its own (N, S, T) or made
+    # before: the arrays are the most of this function's time, and a sum is the same either way
+    s = oy * dy
+    s += ox * dx
+    s /= ll
+    np.maximum(s, 0.0, out=s)
+    np.minimum(s, 1.0, out=s)
+    ex = s * dx
+    np.subtract(ox, ex, out=ex)
+    ey = s * dy
+    np.subtract(oy, ey, out=ey)
+    ex *= ex
+    ey *= ey
+    ex += ey  # d2, (N, S, T)
+    return np.asarray(ex.min(axis=0) > clear * clear)
 
 
 def widest_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

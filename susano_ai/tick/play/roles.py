@@ -50,8 +50,14 @@ def times_to_ball(
     else:
         d = rolled_mm(speed, s.ball_decel, T_GRID)
         px, py = ball.x + ball.vx / speed * d, ball.y + ball.vy / speed * d
-    gap = np.maximum(np.hypot(px[None, :] - rx[:, None], py[None, :] - ry[:, None]) - reach, 0.0)
-    t_robot = gap / (s.robot_speed * 1e3) + 0.2  # (R, T)
+    # t_robot = max(hypot(px - rx, py - ry) - reach, 0) / speed + 0.2, shaped (R, T): each
+    # step into the one array (the same operations, fewer arrays made)
+    t_robot = px[None, :] - rx[:, None]
+    np.hypot(t_robot, py[None, :] - ry[:, None], out=t_robot)
+    t_robot -= reach
+    np.maximum(t_robot, 0.0, out=t_robot)
+    t_robot /= s.robot_speed * 1e3
+    t_robot += 0.2
     if speed < 1e-6:
         t = t_robot[:, 0]
     else:
