@@ -82,10 +82,10 @@ def _open(
 def widest_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each row of ``mask``: the start index and length of its longest run of True (the
     first of equal runs)."""
-    c = np.cumsum(mask, axis=1)
+    c = mask.cumsum(axis=1)
     reset = np.maximum.accumulate(np.where(mask, 0, c), axis=1)
     run = c - reset  # the length of the run ending at each column
-    end = np.argmax(run, axis=1)
+    end = run.argmax(axis=1)
     length = run[np.arange(mask.shape[0]), end]
     return end - length + 1, length
 
@@ -158,7 +158,7 @@ def best_shot(
     a_o = np.arctan2(ahead[:, 1] - by, ahead[:, 0] - bx)
     r_o = np.arcsin(np.minimum(clear / d_o, 1.0))
     margin = (np.abs(a_t - a_o[:, None]) - r_o[:, None]).min(axis=0)  # (M, n) -> (n,)
-    return gx, float(run_y[int(np.argmax(margin))]), angle
+    return gx, float(run_y[int(margin.argmax())]), angle
 
 
 def pass_margin(
@@ -272,9 +272,9 @@ class SpotScorer:
         else:
             mask = _open(*self._geom, opp, clear)
         # widest_runs: start and length of each row's first longest run (always within ty)
-        c = np.cumsum(mask, axis=1)
+        c = mask.cumsum(axis=1)
         run = c - np.maximum.accumulate(np.where(mask, 0, c), axis=1)
-        end = np.argmax(run, axis=1)
+        end = run.argmax(axis=1)
         length = run[self._rows, end]
         # _run_angles: lo = ty[start], hi = ty[start + length - 1], that is ty[end] (no point
         # open: start 1, length 0, end 0); the clips there never change an index

@@ -62,7 +62,7 @@ def times_to_ball(
         t = t_robot[:, 0]
     else:
         ok = t_robot <= T_GRID[None, :]
-        first = np.argmax(ok, axis=1)
+        first = ok.argmax(axis=1)
         t = np.where(ok.any(axis=1), T_GRID[first], t_robot[:, -1])
     bearing = np.arctan2(ball.y - ry, ball.x - rx)
     turn = np.abs(np.remainder(bearing - th + math.pi, math.tau) - math.pi)
