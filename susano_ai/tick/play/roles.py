@@ -45,18 +45,10 @@ def times_to_ball(
     rows = np.array([(r.x, r.y, r.theta) for r in robots], dtype=float).reshape(-1, 3)
     rx, ry, th = rows[:, 0], rows[:, 1], rows[:, 2]
     speed = math.hypot(ball.vx, ball.vy)
-    n_grid = len(T_GRID)
-    # the ball rests from the grid time T_GRID[rest] on (rolled_mm holds t at the stop time
-    # from there): every later column would be that one again, the same operations on the same
-    # values, so the columns are computed up to it and the later ones found by a search
-    rest = n_grid
     if speed < 1e-6:
         px, py = np.array([ball.x]), np.array([ball.y])
     else:
-        if s.ball_decel > 0.0:
-            rest = int(T_GRID.searchsorted(speed / s.ball_decel))
-        grid = T_GRID[: rest + 1]
-        d = rolled_mm(speed, s.ball_decel, grid)
+        d = rolled_mm(speed, s.ball_decel, T_GRID)
         px, py = ball.x + ball.vx / speed * d, ball.y + ball.vy / speed * d
     # t_robot = max(hypot(px - rx, py - ry) - reach, 0) / speed + 0.2, shaped (R, T): each
     # step into the one array (the same operations, fewer arrays made)
@@ -69,13 +61,9 @@ def times_to_ball(
     if speed < 1e-6:
         t = t_robot[:, 0]
     else:
-        ok = t_robot <= grid[None, :]
+        ok = t_robot <= T_GRID[None, :]
         first = ok.argmax(axis=1)
-        last = t_robot[:, -1]  # the last grid time's (at rest: every later one's too)
-        if rest < n_grid:  # not in time at rest yet: the first later grid time it is in time
-            later = T_GRID.searchsorted(last)  # (NaN: none, as no comparison holds)
-            last = np.where(later < n_grid, T_GRID[np.minimum(later, n_grid - 1)], last)
-        t = np.where(ok.any(axis=1), grid[first], last)
+        t = np.where(ok.any(axis=1), T_GRID[first], t_robot[:, -1])
     bearing = np.arctan2(ball.y - ry, ball.x - rx)
     turn = np.abs(np.remainder(bearing - th + math.pi, math.tau) - math.pi)
     return list((t + 0.05 * turn).tolist())
