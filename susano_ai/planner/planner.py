@@ -93,39 +93,24 @@ class Approach(NamedTuple):
 # velocity (m/s) and whether it moves faster than ``predict_min_speed``; with the id of an own robot
 # (so that a robot is not its own obstacle), None for an opponent. Only robots at finite positions.
 _Row = tuple[Obstacle, float, float, bool, int | None]
+# The last world's rows, with the world and settings they were built from (identity): the same
+# world is planned for every robot of a tick, so the rows are built once per tick. Both are frozen,
+# so the rows are what the loop below would build again; a new world or settings rebuilds them.
+_rows_memo: list[tuple[WorldState, PlannerSettings, list[_Row]]] = []
 
 
-class _WorldObstacles(NamedTuple):
-    """The part of every robot's obstacles that does not depend on the robot planned, built once
-    per world: the rows (opponents first, then own robots, id + 100), every row's obstacle where
-    it stands (``standing``, the list each robot's starts from), the moving rows with their index
-    there (the only ones a robot's approach moves), and the indices of each own robot's rows
-    (one, unless a world repeats an id), last first: the rows a robot drops."""
-
-    rows: list[_Row]
-    standing: list[Obstacle]
-    moving: list[tuple[int, _Row]]
-    own_rows: dict[int, list[int]]
-
-
-# The last world's obstacles, with the world and settings they were built from (identity): the
-# same world is planned for every robot of a tick, so they are built once per tick. Both are
-# frozen, so they are what the loop would build again; a new world or settings rebuilds them.
-_rows_memo: list[tuple[WorldState, PlannerSettings, _WorldObstacles]] = []
-
-
-def _world_obstacles(world: WorldState, settings: PlannerSettings) -> _WorldObstacles:
-    """The robots of ``world`` as :class:`_WorldObstacles` (memoised for the last world)."""
+def _world_rows(world: WorldState, settings: PlannerSettings) -> list[_Row]:
+    """The robots of ``world`` (opponents first, then own ones, id + 100) as ``_Row``s."""
     memo = _rows_memo
     if memo:
-        w, st, built = memo[0]
+        w, st, rows = memo[0]
         if w is world and st is settings:
-            return built
+            return rows
     r = settings.r_cr
     e = settings.e_cr
     vmin2 = settings.predict_min_speed**2
     isfinite = math.isfinite
-    rows: list[_Row] = []
+    rows = []
     for robots, offset in ((world.opponents, 0), (world.own, OWN_ID_OFFSET)):
         for o in robots:
             x = o.x
@@ -136,21 +121,8 @@ def _world_obstacles(world: WorldState, settings: PlannerSettings) -> _WorldObst
             vy = o.vy
             own = o.id if offset else None
             rows.append(((x, y, r, e, offset + o.id), vx, vy, vx * vx + vy * vy > vmin2, own))
-    own_rows: dict[int, list[int]] = {}
-    for i in range(len(rows) - 1, -1, -1):
-        rid = rows[i][4]
-        if rid is not None:
-            own_rows.setdefault(rid, []).append(i)
-    standing = [row[0] for row in rows]
-    moving = [(i, row) for i, row in enumerate(rows) if row[3]]  # False for NaN
-    built = _WorldObstacles(rows, standing, moving, own_rows)
-    memo[:] = [(world, settings, built)]
-    return built
-
-
-def _world_rows(world: WorldState, settings: PlannerSettings) -> list[_Row]:
-    """The robots of ``world`` (opponents first, then own ones, id + 100) as ``_Row``s."""
-    return _world_obstacles(world, settings).rows
+    memo[:] = [(world, settings, rows)]
+    return rows
 
 
 def obstacles_for(
@@ -169,36 +141,39 @@ def obstacles_for(
     moving with this one (no relative motion) or with a non-finite velocity stays where it is.
 
     The robots' part that does not depend on this robot is built once per world
-    (``_world_obstacles``): each robot copies the standing obstacles, moves the moving ones and
-    drops its own."""
+    (``_world_rows``)."""
     r = settings.r_cr
     e = settings.e_cr
     isfinite = math.isfinite
-    built = _world_obstacles(world, settings)
-    out = built.standing.copy()
-    if approach is not None and built.moving:
+    rows = _world_rows(world, settings)
+    out: list[Obstacle]
+    if approach is None:
+        out = [row[0] for row in rows if row[4] is None or row[4] != robot_id]
+    else:
+        out = []
         ax, ay, ux, uy, speed, horizon_s = approach
         # velocities stay in m/s and positions in mm, so times come out in ms
         sux = ux * speed * 1e-3
         suy = uy * speed * 1e-3
         horizon = horizon_s * 1e3
         inf = math.inf
-        for i, (ob, vx, vy, _moving, own) in built.moving:
+        for ob, vx, vy, moving, own in rows:
             if own is not None and own == robot_id:
                 continue
-            wx = vx - sux  # its velocity relative to this robot
-            wy = vy - suy
-            w2 = wx * wx + wy * wy
-            if 1e-12 < w2 < inf:  # finite: so is every product below
-                x = ob[0]
-                y = ob[1]
-                t = ((ax - x) * wx + (ay - y) * wy) / w2
-                if t > 0.0:
-                    if t > horizon:
-                        t = horizon
-                    out[i] = (x + vx * t, y + vy * t, r, e, ob[4])
-    for i in built.own_rows.get(robot_id, ()):  # last first: the others keep their places
-        del out[i]
+            if moving:  # False for NaN
+                wx = vx - sux  # its velocity relative to this robot
+                wy = vy - suy
+                w2 = wx * wx + wy * wy
+                if 1e-12 < w2 < inf:  # finite: so is every product below
+                    x = ob[0]
+                    y = ob[1]
+                    t = ((ax - x) * wx + (ay - y) * wy) / w2
+                    if t > 0.0:
+                        if t > horizon:
+                            t = horizon
+                        out.append((x + vx * t, y + vy * t, r, e, ob[4]))
+                        continue
+            out.append(ob)
     ball = world.ball
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius
