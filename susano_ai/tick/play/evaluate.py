@@ -61,20 +61,31 @@ def _open(
     square below sees."""
     ox = opp[:, 0, None, None] - sx2  # (N, S, 1)
     oy = opp[:, 1, None, None] - sy2
-    s = np.minimum(np.maximum((ox * dx + oy * dy) / ll, 0.0), 1.0)
-    ex = ox - s * dx
-    ey = oy - s * dy
-    d2 = ex * ex + ey * ey  # (N, S, T)
-    return np.asarray(d2.min(axis=0) > clear * clear)
+    # the operations of s = min(max((ox dx + oy dy) / ll, 0), 1), ex = ox - s dx,
+    # ey = oy - s dy and d2 = ex ex + ey ey, each into an array of its own (N, S, T) or made
+    # before: the arrays are the most of this function's time, and a sum is the same either way
+    s = oy * dy
+    s += ox * dx
+    s /= ll
+    np.maximum(s, 0.0, out=s)
+    np.minimum(s, 1.0, out=s)
+    ex = s * dx
+    np.subtract(ox, ex, out=ex)
+    ey = s * dy
+    np.subtract(oy, ey, out=ey)
+    ex *= ex
+    ey *= ey
+    ex += ey  # d2, (N, S, T)
+    return np.asarray(ex.min(axis=0) > clear * clear)
 
 
 def widest_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each row of ``mask``: the start index and length of its longest run of True (the
     first of equal runs)."""
-    c = np.cumsum(mask, axis=1)
+    c = mask.cumsum(axis=1)
     reset = np.maximum.accumulate(np.where(mask, 0, c), axis=1)
     run = c - reset  # the length of the run ending at each column
-    end = np.argmax(run, axis=1)
+    end = run.argmax(axis=1)
     length = run[np.arange(mask.shape[0]), end]
     return end - length + 1, length
 
@@ -147,7 +158,7 @@ def best_shot(
     a_o = np.arctan2(ahead[:, 1] - by, ahead[:, 0] - bx)
     r_o = np.arcsin(np.minimum(clear / d_o, 1.0))
     margin = (np.abs(a_t - a_o[:, None]) - r_o[:, None]).min(axis=0)  # (M, n) -> (n,)
-    return gx, float(run_y[int(np.argmax(margin))]), angle
+    return gx, float(run_y[int(margin.argmax())]), angle
 
 
 def pass_margin(
@@ -261,9 +272,9 @@ class SpotScorer:
         else:
             mask = _open(*self._geom, opp, clear)
         # widest_runs: start and length of each row's first longest run (always within ty)
-        c = np.cumsum(mask, axis=1)
+        c = mask.cumsum(axis=1)
         run = c - np.maximum.accumulate(np.where(mask, 0, c), axis=1)
-        end = np.argmax(run, axis=1)
+        end = run.argmax(axis=1)
         length = run[self._rows, end]
         # _run_angles: lo = ty[start], hi = ty[start + length - 1], that is ty[end] (no point
         # open: start 1, length 0, end 0); the clips there never change an index
