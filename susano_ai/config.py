@@ -114,6 +114,13 @@ def _to_plain(value: Any) -> Any:
 # Loading and merging
 
 
+# How a match plays by the crash rule, as config/match.toml has it (sim --match and bench match
+# put these on top of their profile): the paper mode brakes for opponents closing in, within
+# 1200 mm (at 600 mm a supporter at 2.7 m/s met an opponent at 2.0 m/s before it could brake: a
+# drawn crash; bench match: at-fault crashes 7 -> 4, docs/play.md).
+MATCH_PLANNER = ("planner.paper_crash_cap=true", "planner.crash_range=1200.0")
+
+
 def load_config(
     paths: Sequence[str | Path] = (),
     overrides: Sequence[str] = (),

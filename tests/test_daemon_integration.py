@@ -221,7 +221,10 @@ async def test_sigkill_leaves_a_recording_readable_to_the_last_flush(tmp_path: P
     assert not report.complete
     ticks = list(iter_ticks(path))
     assert len(ticks) >= 50, report  # >= 100 messages were fsync'd, about half of them ticks
-    assert [t.tick for t in ticks] == list(range(ticks[0].tick, ticks[0].tick + len(ticks)))
+    # in order, none twice; not necessarily contiguous: a deadline the scheduler missed on a
+    # loaded machine leaves its tick index out (docs/recording.md: tick indices not recorded)
+    seq = [t.tick for t in ticks]
+    assert seq == sorted(set(seq)), seq
 
 
 @pytest.mark.parametrize("bad", ["--duration=-1", "--set=vision.port=x"])

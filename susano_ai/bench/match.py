@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..config import Config, ConfigError, load_config
+from ..config import MATCH_PLANNER, Config, ConfigError, load_config
 from ..datagram import Datagram
 from ..radio.simlink import robot_control
 from ..settings import GoalSettings, TeamColor
@@ -188,7 +188,7 @@ def _config(args: argparse.Namespace, seed: int, color: TeamColor) -> Config:
         "team.keeper_id=0",
         "recording.enabled=false",
         "match.auto_placement=false",
-        "planner.paper_crash_cap=true",  # as config/match.toml: a match plays by the crash rule
+        *MATCH_PLANNER,  # as config/match.toml: a match plays by the crash rule
     ]
     if args.robots is not None:
         mine.append(f"sim.robots_per_team={args.robots}")

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..config import Config, ConfigError, with_overrides
+from ..config import MATCH_PLANNER, Config, ConfigError, with_overrides
 from ..logs import configure_logging, use_colour
 from ..recording.reader import TickFile
 from ..report import summarize
@@ -327,7 +327,7 @@ def _match_overrides(args: argparse.Namespace) -> None:
     args.overrides = [
         "referee.enabled=true",
         'goals.source="play"',  # the game layer plays (a --set goals.source=... still wins)
-        "planner.paper_crash_cap=true",  # as config/match.toml: a match plays by the crash rule
+        *MATCH_PLANNER,  # as config/match.toml: a match plays by the crash rule
         f"match.half_s={half}",
         "match.half_time_s=0",
         *args.overrides,
