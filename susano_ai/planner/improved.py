@@ -142,6 +142,12 @@ _STANDING_MISS_MM = CONTACT_MM + 60.0
 # The last field is the speed (m/s) allowed along the centre line at contact: crash_speed for an
 # opponent, 0 for a teammate (own robots must not touch at all).
 Body = tuple[float, float, float, float, float]
+# The obstacles of one robot (its swept track), of the ball or of a rule disc: the slice
+# [start, end) of the obstacle list, a centre (mm) every one of its circle centres lies within
+# ``spread`` (mm) of, and the largest collision radius among them (mm).
+Unit = tuple[int, int, float, float, float, float]
+# The margin (mm) by which ``_chain_candidates`` errs toward keeping a unit.
+_UNIT_SLACK_MM = 1.0
 
 
 def planned_velocity(decision: Decision) -> tuple[float, float]:
@@ -175,7 +181,7 @@ def plan_improved(
     zones = zones_to_keep(zones, rx, ry, goal.x, goal.y, field)
     tx, ty = move_target_out(goal.x, goal.y, zones)
     last = state.speed if isfinite(state.speed) else 0.0
-    obstacles, inside, bodies, scene = _swept(
+    obstacles, inside, bodies, scene, units = _swept(
         robot, world, limits, settings, tx, ty, max(last, measured, 1.0), planned
     )
     tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
@@ -199,14 +205,16 @@ def plan_improved(
     hysteresis = _hysteresis(rx, ry, measured, held_id, obstacles, settings)
     clearance = settings.improved_clearance
     width = max(settings.pass_width, 2.0 * clearance)
+    # the rules see the same blocker and group among the units that may hold them
+    chain = _chain_candidates(rx, ry, tx, ty, obstacles, units, width)
     av = avoid(
-        rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
+        rx, ry, tx, ty, chain, zones=zones, virtuals=virtuals, field=field,
         held_id=held_id, held_side=state.side, pass_width=width, hysteresis=hysteresis,
     )  # fmt: skip
     if av.side != 0 and av.side != _TEAM_SIDE and all(m >= OWN_ID_OFFSET for m in av.members):
         # a group of teammates only: the traffic rule, kept while that side is open
         again = avoid(
-            rx, ry, tx, ty, obstacles, zones=zones, virtuals=virtuals, field=field,
+            rx, ry, tx, ty, chain, zones=zones, virtuals=virtuals, field=field,
             held_id=av.blocker_id, held_side=_TEAM_SIDE, pass_width=width, hysteresis=math.pi,
         )  # fmt: skip
         if again.side == _TEAM_SIDE:
@@ -605,7 +613,9 @@ def swept_obstacles(
     discs as in the paper's mode; and every other robot as a ``Body`` for the crash cap.
 
     ``speed`` (m/s) is this robot's speed toward the target for the time of closest approach."""
-    out, full, bodies, _scene = _swept(robot, world, limits, settings, tx, ty, speed, planned)
+    out, full, bodies, _scene, _units = _swept(
+        robot, world, limits, settings, tx, ty, speed, planned
+    )
     return out, full, bodies
 
 
@@ -618,11 +628,17 @@ def _swept(
     ty: float,
     speed: float,
     planned: Mapping[int, tuple[float, float]] | None,
-) -> tuple[list[Obstacle], list[Obstacle], list[Body], tuple[tuple[int, float, float], ...] | None]:
+) -> tuple[
+    list[Obstacle],
+    list[Obstacle],
+    list[Body],
+    tuple[tuple[int, float, float], ...] | None,
+    list[Unit],
+]:
     """``swept_obstacles`` and, in the same pass, the standing scene: every other robot as (id,
     x, y) when all of them stand (slower than ``predict_min_speed``, teammates by their planned
     velocity; a non-finite velocity counts as moving) and neither the ball nor a rule disc is
-    avoided; None otherwise."""
+    avoided, None otherwise; and the obstacles' ``Unit``s (one per robot, ball or disc)."""
     rx = robot.x
     ry = robot.y
     clear = settings.improved_clearance
@@ -644,6 +660,7 @@ def _swept(
     out: list[Obstacle] = []
     full: list[Obstacle] = []
     bodies: list[Body] = []
+    units: list[Unit] = []
     scene: list[tuple[int, float, float]] | None = None
     if limits.avoid_ball_mm <= 0.0 and not limits.keep_out:
         scene = []
@@ -675,13 +692,16 @@ def _swept(
             bodies.append((x, y, vx, vy, 0.0 if offset else crash_speed))
             r0 = clear + m_v * v
             d0 = hypot(x - rx, y - ry)
+            first = len(out)
             if d0 < r0:  # inside its circle: never closer than now, leave along the tangent
                 add((x, y, max(d0 - 1.0, 0.0), max(d0 - 1.0, 0.0), oid))
                 full.append((x, y, r0, r0, oid))  # for the heading guard
+                units.append((first, first + 1, x, y, 0.0, r0))
                 continue
             until = team_horizon if offset else horizon
             if v <= vmin or until <= 0.0:
                 add((x, y, r0, r0 + extra, oid))
+                units.append((first, first + 1, x, y, 0.0, r0))
                 continue
             # time of closest approach (s) of the two straight lines, within [0, horizon]
             wx = vx - sux
@@ -704,14 +724,139 @@ def _swept(
                     add((px, py, rk, rk, oid))
                 else:
                     add((px, py, rk, rk + extra, oid))
+            # the track's circles lie on the segment from (x, y) to its end
+            hx = 0.5 * vx * t * 1e3
+            hy = 0.5 * vy * t * 1e3
+            units.append((first, len(out), x + hx, y + hy, hypot(hx, hy), r0 + m_t * t))
     ball = world.ball
     e_extra = settings.e_cr - settings.r_cr
     if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
         br = limits.avoid_ball_mm + world.field.robot_radius
+        units.append((len(out), len(out) + 1, ball.x, ball.y, 0.0, br))
         out.append((ball.x, ball.y, br, br + e_extra, BALL_ID))
     for k, (x, y, kr) in enumerate(limits.keep_out):
+        units.append((len(out), len(out) + 1, x, y, 0.0, kr))
         out.append((x, y, kr, kr + e_extra, KEEP_OUT_ID - k))
-    return out, full, bodies, None if scene is None else tuple(scene)
+    return out, full, bodies, None if scene is None else tuple(scene), units
+
+
+def _chain_candidates(
+    rx: float,
+    ry: float,
+    tx: float,
+    ty: float,
+    obstacles: list[Obstacle],
+    units: list[Unit],
+    width: float,
+) -> list[Obstacle]:
+    """The obstacles (order kept) of the units holding the first circle the DPL meets (rule 1
+    of ``avoid``, and any circle within 1e-6 mm of it), and of every unit linked to those (some
+    centre of one within ``width`` of some centre of the other), followed from unit to unit;
+    none when no circle blocks. ``avoid`` on them gives what it gives on all of ``obstacles``:
+    the first blocking circle is among them, and so is its neighbour chain (a superset of it:
+    ``avoid`` finds the chain again from the blocker, in the same order), so only the chain's
+    work over the units far from it is saved. Every test errs toward keeping a unit (by
+    ``_UNIT_SLACK_MM`` for units, 1e-6 mm for circles)."""
+    dx = tx - rx
+    dy = ty - ry
+    dist = math.hypot(dx, dy)
+    if dist < 1.0:
+        return obstacles  # avoid goes straight
+    c = dx / dist
+    s = dy / dist
+    slack = _UNIT_SLACK_MM
+    n = len(units)
+    picked = [False] * n
+    todo: list[int] = []
+    for i, (_a, _b, cx, cy, spread, rmax) in enumerate(units):
+        ux = cx - rx
+        uy = cy - ry
+        xr = ux * c + uy * s
+        reach = spread + slack
+        if xr <= -reach or xr > dist + reach:
+            continue
+        yr = uy * c - ux * s
+        if yr >= reach + rmax or yr <= -reach - rmax:
+            continue
+        todo.append(i)
+    # rule 1 on the circles of those units: the entry along the DPL of each blocking one
+    sqrt = math.sqrt
+    tiny = 1e-6
+    # (a circle within 1e-6 mm of blocking counts too; the first entry is among the others)
+    entries: list[tuple[float, int]] = []
+    first = math.inf
+    for i in todo:
+        for k in range(units[i][0], units[i][1]):
+            ox, oy, r, _e, _id = obstacles[k]
+            ux = ox - rx
+            uy = oy - ry
+            xr = ux * c + uy * s
+            if xr <= -tiny or xr > dist + tiny:
+                continue
+            yr = uy * c - ux * s
+            rr = r + tiny
+            if yr >= rr or yr <= -rr:
+                continue
+            qx = tx - ox
+            qy = ty - oy
+            q2 = qx * qx + qy * qy
+            if q2 < r * r:  # the target inside: the circle shrinks to its distance
+                r = max(sqrt(q2) - 1.0, 0.0)
+                rr = r + tiny
+                if yr >= rr or yr <= -rr:
+                    continue
+            entry = xr - sqrt(max(r * r - yr * yr, 0.0))
+            entries.append((entry, i))
+            if entry < first and 0.0 < xr <= dist and -r < yr < r:
+                first = entry
+    if not entries:
+        return []
+    first += tiny
+    todo = []
+    for e, i in entries:
+        if e <= first and not picked[i]:
+            picked[i] = True
+            todo.append(i)
+    link = width + slack
+    link2 = link * link
+    found = len(todo)
+    while todo and found < n:
+        i = todo.pop()
+        a0, a1, xi, yi, si, _ri = units[i]
+        for j in range(n):
+            if picked[j]:
+                continue
+            b0, b1, xj, yj, sj, _rj = units[j]
+            lim = link + si + sj
+            if (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) >= lim * lim:
+                continue
+            if (si > 0.0 or sj > 0.0) and not _units_touch(obstacles, a0, a1, b0, b1, link2):
+                continue
+            picked[j] = True
+            todo.append(j)
+            found += 1
+    if found == n:
+        return obstacles
+    out: list[Obstacle] = []
+    for i, (a, b, _x, _y, _s, _r) in enumerate(units):
+        if picked[i]:
+            out.extend(obstacles[a:b])
+    return out
+
+
+def _units_touch(
+    obstacles: list[Obstacle], a0: int, a1: int, b0: int, b1: int, link2: float
+) -> bool:
+    """True when some centre of obstacles[a0:a1] is closer than sqrt(link2) to some centre of
+    obstacles[b0:b1]."""
+    for k in range(a0, a1):
+        xa, ya = obstacles[k][0], obstacles[k][1]
+        for m in range(b0, b1):
+            ox = obstacles[m][0] - xa
+            oy = obstacles[m][1] - ya
+            if ox * ox + oy * oy < link2:
+                return True
+    return False
 
 
 def _brake_now(
