@@ -47,6 +47,13 @@ What differs from the paper's mode (docs/planner.md, "Improved mode"):
    limit: along and across together) is driven in time instead when it is clear, keeps
    ``_TEAM_CLEAR_MM`` from every teammate and is faster than the rounded path
    (``_timed_path``, ``track.bezier_path``, ``track.timed_command``).
+7. At the ball (docs/planner.md, "At the ball and in matches"). A goal that handles the ball
+   (dribbler, kick or chip armed) is driven reactively and capped by the paper's distance cap
+   too (Eq. 6 or its final approach: the game layer's push, carry and dribble count on it);
+   with the dribbler on, robots at the ball are contested as in the paper's mode. The rules'
+   disc round a rolling ball is swept along its track; a robot not handling the ball (not the
+   keeper) keeps ``_GUARD_AIR_MM`` off a slow ball near it. In matches (``paper_crash_cap``)
+   the crash cap counts every opponent however far.
 """
 
 from __future__ import annotations
@@ -70,7 +77,7 @@ from .penalty import (
     zones_to_keep,
 )
 from .route import route_length, route_points
-from .speed import eq18_cap, turn_radius
+from .speed import approach_cap, eq6_cap, eq18_cap, turn_radius
 from .steps import (
     BALL_ID,
     KEEP_OUT_ID,
@@ -148,6 +155,13 @@ Body = tuple[float, float, float, float, float]
 Unit = tuple[int, int, float, float, float, float]
 # The margin (mm) by which ``_chain_candidates`` errs toward keeping a unit.
 _UNIT_SLACK_MM = 1.0
+# A robot whose goal does not handle the ball (no dribbler, kick or chip; not the keeper) keeps
+# this much air (mm) from a ball slower than _GUARD_SPEED (m/s) within _GUARD_RANGE_MM of it:
+# a robot that had just kicked ran into its own ball on its way to its next spot (a double
+# touch), as did one whose way home crossed the ball.
+_GUARD_AIR_MM = 40.0
+_GUARD_SPEED = 1.5
+_GUARD_RANGE_MM = 1000.0
 
 
 def planned_velocity(decision: Decision) -> tuple[float, float]:
@@ -181,10 +195,27 @@ def plan_improved(
     zones = zones_to_keep(zones, rx, ry, goal.x, goal.y, field)
     tx, ty = move_target_out(goal.x, goal.y, zones)
     last = state.speed if isfinite(state.speed) else 0.0
+    handling = goal.dribbler > 0.0 or goal.kick > 0.0 or goal.chip > 0.0
+    guard = not handling and not goal.keeper
     obstacles, inside, bodies, scene, units = _swept(
-        robot, world, limits, settings, tx, ty, max(last, measured, 1.0), planned
+        robot, world, limits, settings, tx, ty, max(last, measured, 1.0), planned, guard
     )
-    tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
+    net = bodies
+    ball = world.ball
+    if goal.dribbler > 0.0 and settings.contest_clearance > 0.0 and ball is not None:
+        # contesting the ball: robots at it are passed closer (as in the paper's mode)
+        obstacles, others = _contested(obstacles, ball.x, ball.y, settings)
+        inside, _ = _contested(inside, ball.x, ball.y, settings)
+        reach2 = settings.contest_range**2
+        net = [b for b in bodies if (b[0] - ball.x) ** 2 + (b[1] - ball.y) ** 2 >= reach2]
+        tx, ty = push_target(tx, ty, rx, ry, others, settings.target_clearance)
+    elif guard and limits.avoid_ball_mm <= 0.0:  # the guard round the ball pushes no target
+        others = [ob for ob in obstacles if ob[4] != BALL_ID]
+        tx, ty = push_target(tx, ty, rx, ry, others, settings.target_clearance)
+    else:
+        tx, ty = push_target(tx, ty, rx, ry, obstacles, settings.target_clearance)
+    if handling:
+        scene = None  # at the ball: the reactive rules, at the paper's approach speed
     dx = tx - rx
     dy = ty - ry
     dist = math.hypot(dx, dy)
@@ -237,7 +268,7 @@ def plan_improved(
         if norm > 1e-6:
             rays.append((bx / norm, by / norm))
     cap_c = closing_cap(rx, ry, rays, tx, ty, obstacles, settings.improved_decel)
-    if measured > 0.3 and _brake_now(rx, ry, robot.vx, robot.vy, measured, bodies, settings):
+    if measured > 0.3 and _brake_now(rx, ry, robot.vx, robot.vy, measured, net, settings):
         cap_c = 0.0
 
     # 4. speed
@@ -252,8 +283,16 @@ def plan_improved(
         cap_t = max(eq18_cap(turn_radius(av.angle, b)), settings.turning_cap_floor)
     else:
         cap_t = _turn_cap(rx, ry, av.side, av.ttp_x, av.ttp_y, tx, ty, settings)
-    cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
+    cap_x = _crash_caps(rx, ry, hx, hy, bodies, settings)
     sp_max = min(settings.sp_max, cap_d, cap_a, cap_t)
+    if handling:
+        # the game layer's ball skills (push, carry, dribble) assume the paper's approach:
+        # Eq. 6 on the distance, or its final-approach cap (a dribbler catches the ball at
+        # about half a metre per second; at the braking curve's speed the ball bounced off)
+        cap_p = max(
+            eq6_cap(dist, settings.stop_distance, settings.sp_min), approach_cap(dist, settings)
+        )
+        sp_max = min(sp_max, cap_p)
     if av.waiting:
         sp_max = 0.0
     prev = last if last > 0.0 else 0.0
@@ -494,7 +533,7 @@ def _follow_path(
         if left > _PROFILE_END_MM and px * hx + py * hy < _BENT_COS:
             # the path still bends into the target: its profile brakes the turn too
             sp_max = min(sp_max, v_prof)
-    cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
+    cap_x = _crash_caps(rx, ry, hx, hy, bodies, settings)
     prev = last if last > 0.0 else 0.0
     floor = prev - settings.improved_brake * TICK_S
     speed = min(max(min(prev + settings.improved_accel * TICK_S, sp_max), floor), cap_x)
@@ -549,7 +588,7 @@ def _follow_timed(
         hx, hy = (tx - robot.x) / dist, (ty - robot.y) / dist
     else:
         hx, hy = 1.0, 0.0
-    cap_x = crash_cap(robot.x, robot.y, hx, hy, bodies, settings)
+    cap_x = _crash_caps(robot.x, robot.y, hx, hy, bodies, settings)
     sp_max = min(settings.sp_max, cap_x, cap_rule)
     speed = max(min(speed, sp_max), 0.0)
     vx = speed * hx
@@ -608,13 +647,14 @@ def swept_obstacles(
     ty: float,
     speed: float,
     planned: Mapping[int, tuple[float, float]] | None,
+    guard_ball: bool = False,
 ) -> tuple[list[Obstacle], list[Obstacle], list[Body]]:
     """Every other robot as circles (module docstring, 1-3), the ball and the rules' keep-out
     discs as in the paper's mode; and every other robot as a ``Body`` for the crash cap.
 
     ``speed`` (m/s) is this robot's speed toward the target for the time of closest approach."""
     out, full, bodies, _scene, _units = _swept(
-        robot, world, limits, settings, tx, ty, speed, planned
+        robot, world, limits, settings, tx, ty, speed, planned, guard_ball
     )
     return out, full, bodies
 
@@ -628,6 +668,7 @@ def _swept(
     ty: float,
     speed: float,
     planned: Mapping[int, tuple[float, float]] | None,
+    guard_ball: bool = False,
 ) -> tuple[
     list[Obstacle],
     list[Obstacle],
@@ -730,14 +771,81 @@ def _swept(
             units.append((first, len(out), x + hx, y + hy, hypot(hx, hy), r0 + m_t * t))
     ball = world.ball
     e_extra = settings.e_cr - settings.r_cr
-    if limits.avoid_ball_mm > 0.0 and ball is not None and isfinite(ball.x) and isfinite(ball.y):
-        br = limits.avoid_ball_mm + world.field.robot_radius
-        units.append((len(out), len(out) + 1, ball.x, ball.y, 0.0, br))
-        out.append((ball.x, ball.y, br, br + e_extra, BALL_ID))
+    br = 0.0
+    b_extra = e_extra
+    guarded = False
+    bvx = bvy = v = 0.0
+    if ball is not None and isfinite(ball.x) and isfinite(ball.y):
+        if isfinite(ball.vx) and isfinite(ball.vy):
+            bvx, bvy = ball.vx, ball.vy
+            v = hypot(bvx, bvy)
+        if limits.avoid_ball_mm > 0.0:
+            # the rules' disc round the ball; a rolling ball swept along its track as a robot
+            # is (a robot heading for the disc's edge met a ball rolling at it inside the disc)
+            br = limits.avoid_ball_mm + world.field.robot_radius
+        elif guard_ball and v < _GUARD_SPEED and hypot(ball.x - rx, ball.y - ry) < _GUARD_RANGE_MM:
+            # a robot not handling the ball keeps off a slow ball near it (module docstring)
+            br = world.field.robot_radius + world.field.ball_radius + _GUARD_AIR_MM
+            b_extra = settings.improved_tangent_extra
+            guarded = True
+            scene = None
+    if br > 0.0 and ball is not None:
+        bx, by = ball.x, ball.y
+        first = len(out)
+        d0 = hypot(bx - rx, by - ry)
+        if guarded and d0 < br:  # inside: never closer than now (the tick drops the rules' disc)
+            out.append((bx, by, max(d0 - 1.0, 0.0), max(d0 - 1.0, 0.0), BALL_ID))
+        else:
+            out.append((bx, by, br, br + b_extra, BALL_ID))
+        t = 0.0
+        if v > vmin and horizon > 0.0:
+            wx = bvx - sux
+            wy = bvy - suy
+            w2 = wx * wx + wy * wy
+            if w2 > 1e-12:
+                t = ((rx - bx) * wx + (ry - by) * wy) / w2 * 1e-3
+                t = min(max(t, 0.0), horizon)
+            n = min(_MAX_TRACK, math.ceil(v * t * 1e3 / _TRACK_STEP_MM))
+            for k in range(1, n + 1):
+                tk = t * k / n
+                rk = br + m_t * tk
+                px = bx + bvx * tk * 1e3
+                py = by + bvy * tk * 1e3
+                dk = hypot(px - rx, py - ry)
+                if dk < rk:
+                    rk = max(dk - 1.0, 0.0)
+                    out.append((px, py, rk, rk, BALL_ID))
+                else:
+                    out.append((px, py, rk, rk + b_extra, BALL_ID))
+        hx = 0.5 * bvx * t * 1e3
+        hy = 0.5 * bvy * t * 1e3
+        units.append((first, len(out), bx + hx, by + hy, hypot(hx, hy), br + m_t * t))
     for k, (x, y, kr) in enumerate(limits.keep_out):
         units.append((len(out), len(out) + 1, x, y, 0.0, kr))
         out.append((x, y, kr, kr + e_extra, KEEP_OUT_ID - k))
     return out, full, bodies, None if scene is None else tuple(scene), units
+
+
+def _contested(
+    obstacles: list[Obstacle], bx: float, by: float, settings: PlannerSettings
+) -> tuple[list[Obstacle], list[Obstacle]]:
+    """Contesting the ball (``contest_clearance``, as in the paper's mode): the circles of robots
+    within ``contest_range`` of the ball shrunk to ``contest_clearance`` (the tangent circle
+    ``improved_tangent_extra`` larger), and the obstacles other than those (the target is not
+    pushed off them; the closing and crash caps still slow the approach)."""
+    c = settings.contest_clearance
+    reach2 = settings.contest_range**2
+    extra = settings.improved_tangent_extra
+    out: list[Obstacle] = []
+    others: list[Obstacle] = []
+    for ob in obstacles:
+        ox, oy, r, _e, oid = ob
+        if oid >= 0 and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
+            out.append((ox, oy, c, c + extra, oid))
+        else:
+            out.append(ob)
+            others.append(ob)
+    return out, others
 
 
 def _chain_candidates(
@@ -966,13 +1074,37 @@ def _turn_cap(
     return math.sqrt(corner * corner + 2.0 * settings.improved_decel * lead * 1e-3)
 
 
+def _crash_caps(
+    rx: float,
+    ry: float,
+    hx: float,
+    hy: float,
+    bodies: list[Body],
+    settings: PlannerSettings,
+) -> float:
+    """The crash cap along the unit heading (hx, hy); with ``paper_crash_cap`` (on in matches)
+    against every opponent however far: at 2.5 m/s toward an opponent coming the other way the
+    robot could no longer brake once it came within ``crash_range`` (two crashes of ours in
+    one bench match, the robot still at 2 m/s 380 mm from the opponent)."""
+    return crash_cap(rx, ry, hx, hy, bodies, settings, settings.paper_crash_cap)
+
+
 def crash_cap(
-    rx: float, ry: float, hx: float, hy: float, bodies: list[Body], settings: PlannerSettings
+    rx: float,
+    ry: float,
+    hx: float,
+    hy: float,
+    bodies: list[Body],
+    settings: PlannerSettings,
+    far_opponents: bool = False,
 ) -> float:
     """The crash rule (module docstring, 5): the highest speed (m/s) along the unit heading
     (hx, hy) that keeps the closing component toward every robot within ``crash_range`` under
-    sqrt(crash_speed^2 + 2 a gap); 0 when one closes in faster than that on its own."""
+    sqrt(crash_speed^2 + 2 a gap); 0 when one closes in faster than that on its own.
+    ``far_opponents``: every opponent, however far (the bound only binds where the closing
+    speed is more than the robot can brake from before the touch)."""
     reach = settings.crash_range
+    far = math.inf if far_opponents else reach * reach
     two_a = 2.0 * settings.improved_decel * 1e-3
     cap = math.inf
     vmin2 = settings.predict_min_speed**2
@@ -980,7 +1112,7 @@ def crash_cap(
         ux = x - rx
         uy = y - ry
         d2 = ux * ux + uy * uy
-        if d2 >= reach * reach or d2 < 1e-6:
+        if d2 >= (far if at_contact > 0.0 else reach * reach) or d2 < 1e-6:
             continue
         if vx * vx + vy * vy <= vmin2 and abs(ux * hy - uy * hx) > _STANDING_MISS_MM:
             continue  # a standing robot the heading's ray passes clear of: no touch possible
