@@ -1,5 +1,6 @@
-"""The improved mode's shortcuts change no answer (issue 14, compute): the avoidance rules on the
-units near the DPL (``improved._chain_candidates``) give what they give on every obstacle."""
+"""The improved mode's compute (issue 14): the avoidance rules on the units near the DPL
+(``improved._chain_candidates``) give what they give on every obstacle, and no curve in time is
+sampled under a speed cap that would make it endless."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ from susano_ai.config import load_field_profile
 from susano_ai.planner.avoidance import avoid, virtual_obstacles
 from susano_ai.planner.improved import _chain_candidates, _swept
 from susano_ai.planner.penalty import penalty_zones, zones_to_keep
-from susano_ai.planner.types import Limits
+from susano_ai.planner.planner import plan
+from susano_ai.planner.track import TimedPath, TrackedPath, TrackState
+from susano_ai.planner.types import Goal, Limits, PlannerState
 from susano_ai.settings import PlannerSettings
 from susano_ai.world import BallState, RobotState, WorldState
 
@@ -76,3 +79,17 @@ def test_the_rules_on_the_candidate_units_answer_as_on_every_obstacle(
             held_id=held_id, held_side=held_side, pass_width=width, hysteresis=hysteresis,
         )  # fmt: skip
         assert repr(a) == repr(b)
+
+
+def test_no_curve_in_time_under_a_tiny_speed_cap() -> None:
+    """A curve in time holds one sample per tick: under a speed cap of 1e-6 m/s (Hypothesis
+    found it) it would hold billions; the rounded path is driven instead."""
+    me = RobotState(0, -2000.0, 100.0, 0.0)
+    wall = tuple(RobotState(k, 0.0, y, 0.0) for k, y in enumerate((-900.0, -450.0, 0.0, 450.0)))
+    world = WorldState(0, (me,), wall, None, FIELD)
+    goal = Goal(2000.0, 0.0)
+    fast, _ = plan(PlannerState(), me, goal, world, FIELD, Limits(3.0), IMPROVED)
+    slow, dec = plan(PlannerState(), me, goal, world, FIELD, Limits(1e-6), IMPROVED)
+    assert isinstance(fast, TrackState) and isinstance(fast.path, TimedPath)
+    assert isinstance(slow, TrackState) and isinstance(slow.path, TrackedPath)
+    assert dec.speed <= 1e-6

@@ -121,6 +121,9 @@ _SWINGS_MM = (60.0, 120.0, 240.0)
 # A smooth curve (``_timed_path``) passes no teammate closer than this (mm): they may start
 # moving this very tick (all of ours are given goals together).
 _TEAM_CLEAR_MM = 600.0
+# A curve in time holds one sample per tick: none longer than this (s; under a speed cap of
+# 1e-4 m/s a 4 m curve took 3 s to sample, and the time grows as the cap falls).
+_TIMED_MAX_S = 30.0
 # A standing robot that moved further than this (mm) since the path was planned drops it.
 _MOVED_MM = 30.0
 # A goal that moved less than this (mm) keeps its path (its last stretch goes straight at the
@@ -441,7 +444,7 @@ def _timed_path(
         min(-field.half_width, ry, ty), max(field.half_width, ry, ty),
     )  # fmt: skip
     bez = bezier_path((rx, ry), (tx, ty), corners, circles, bounds, zones, a, v_max, velocity)
-    if bez is None or bez[0] >= to_beat:
+    if bez is None or bez[0] >= min(to_beat, _TIMED_MAX_S):
         return None
     _total, xs, ys, ctrl, v0 = bez
     if not path_is_clear(xs, ys, obstacles, zones, tx, ty, rx, ry):
