@@ -87,6 +87,7 @@ from .steps import (
     _hold_still,
     _settles,
     checked_inputs,
+    contested,
     push_target,
 )
 from .track import (
@@ -836,19 +837,7 @@ def _contested(
     within ``contest_range`` of the ball shrunk to ``contest_clearance`` (the tangent circle
     ``improved_tangent_extra`` larger), and the obstacles other than those (the target is not
     pushed off them; the closing and crash caps still slow the approach)."""
-    c = settings.contest_clearance
-    reach2 = settings.contest_range**2
-    extra = settings.improved_tangent_extra
-    out: list[Obstacle] = []
-    others: list[Obstacle] = []
-    for ob in obstacles:
-        ox, oy, r, _e, oid = ob
-        if oid >= 0 and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
-            out.append((ox, oy, c, c + extra, oid))
-        else:
-            out.append(ob)
-            others.append(ob)
-    return out, others
+    return contested(obstacles, bx, by, settings, settings.improved_tangent_extra)
 
 
 def _chain_candidates(

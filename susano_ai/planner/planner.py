@@ -54,6 +54,7 @@ from .steps import (
     _hold_still,
     _settles,
     checked_inputs,
+    contested,
     push_target,
 )
 from .types import BodyVelocity, Decision, Goal, Limits, PlannerState
@@ -352,19 +353,7 @@ def _contested(
     those: a robot handling the ball may come that close to them (a teammate in its way at
     the ball too), and its target (the ball) is not pushed out from them (the closing cap
     stops it at their circles)."""
-    c = settings.contest_clearance
-    reach2 = settings.contest_range**2
-    extra = settings.e_cr - settings.r_cr
-    out: list[Obstacle] = []
-    others: list[Obstacle] = []
-    for ob in obstacles:
-        ox, oy, r, _e, oid = ob
-        if oid >= 0 and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
-            out.append((ox, oy, c, c + extra, oid))
-        else:
-            out.append(ob)
-            others.append(ob)
-    return out, others
+    return contested(obstacles, bx, by, settings, settings.e_cr - settings.r_cr)
 
 
 def _guarded_heading(

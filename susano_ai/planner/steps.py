@@ -115,3 +115,24 @@ def _halt(
         robot.id, goal.x, goal.y, nan, -1, 0, nan, nan, False, nan, nan, 0.0, 0.0, 0.0, nan,
         _ZERO, False, note,
     )  # fmt: skip
+
+
+def contested(
+    obstacles: list[Obstacle], bx: float, by: float, settings: PlannerSettings, extra: float
+) -> tuple[list[Obstacle], list[Obstacle]]:
+    """Contesting the ball (both modes): the obstacles with the robots within
+    ``contest_range`` of the ball (bx, by) shrunk to ``contest_clearance``, their tangent circle
+    ``extra`` larger, and the obstacles other than those (a robot handling the ball may come
+    that close to them, and its target is not pushed out from them)."""
+    c = settings.contest_clearance
+    reach2 = settings.contest_range**2
+    out: list[Obstacle] = []
+    others: list[Obstacle] = []
+    for ob in obstacles:
+        ox, oy, r, _e, oid = ob
+        if oid >= 0 and r > c and (ox - bx) ** 2 + (oy - by) ** 2 < reach2:
+            out.append((ox, oy, c, c + extra, oid))
+        else:
+            out.append(ob)
+            others.append(ob)
+    return out, others
