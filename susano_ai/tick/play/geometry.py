@@ -32,7 +32,7 @@ def rolled_mm(speed: float, decel: float, t: np.ndarray) -> np.ndarray:
     """Distance (mm) a ball rolling at ``speed`` (m/s) covers in ``t`` (s), decelerating at
     ``decel`` (m/s^2) until it rests."""
     if decel <= 0.0:
-        return speed * t * 1e3
+        return np.asarray(speed * t * 1e3)
     t_stop = speed / decel
     tt = np.minimum(t, t_stop)
     return np.asarray((speed * tt - 0.5 * decel * tt * tt) * 1e3)
