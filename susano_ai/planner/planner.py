@@ -70,11 +70,13 @@ __all__ = [
     "push_target",
 ]
 
-# The yield cap (yield_cap): an opponent on a course touching this robot within this long (s),
-# passing within this of a touch (mm), makes it keep this much under the opponent's speed (m/s:
-# the rule's 0.3 for a drawn crash, plus a margin for tracking noise).
-YIELD_HORIZON_S = 0.6
-YIELD_MISS_MM = 40.0
+# The yield cap (yield_cap): an opponent faster than crash_speed on a course that passes within
+# this of a touch (mm: wide, it may turn; traced, one chasing the ball beside ours turned into
+# it, a predicted near miss of 4 mm became a drawn crash) within this long (s), makes this robot
+# keep this much under the opponent's speed (m/s: the rule's 0.3 for a drawn crash, plus a
+# margin for tracking noise).
+YIELD_HORIZON_S = 0.8
+YIELD_MISS_MM = 150.0
 YIELD_BELOW = 0.5
 
 
@@ -318,20 +320,18 @@ def yield_cap(
 ) -> float:
     """The crash rule's other half (RULES.md: at a touch above 1.5 m/s along the centre line
     the faster robot is at fault, both when their speeds differ by less than 0.3 m/s): an
-    opponent coming at this robot faster than ``crash_speed`` on its own, on a course that
-    touches it within ``YIELD_HORIZON_S``, makes any touch a crash whatever this robot does
-    along the line; the robot then keeps its speed ``YIELD_BELOW`` under the opponent's, so the
-    touch is the opponent's foul alone (m/s; inf when no opponent comes so)."""
+    opponent faster than ``crash_speed`` on a course that comes within ``YIELD_MISS_MM`` of
+    touching this robot within ``YIELD_HORIZON_S`` can make a touch a crash whatever this robot
+    does along the line (it may turn into it); the robot then keeps its speed ``YIELD_BELOW``
+    under the opponent's, so such a touch is the opponent's foul alone (m/s; inf when no
+    opponent comes so)."""
     cap = math.inf
     reach = CONTACT_MM + YIELD_MISS_MM
+    limit2 = settings.crash_speed * settings.crash_speed
     for x, y, ovx, ovy, _at in bodies:
         px = x - rx
         py = y - ry
-        d = math.hypot(px, py)
-        if d < 1e-6:
-            continue
-        theirs = -(ovx * px + ovy * py) / d  # their speed toward this robot (m/s)
-        if theirs <= settings.crash_speed:
+        if px * px + py * py < 1e-12 or ovx * ovx + ovy * ovy <= limit2:
             continue
         wx = (ovx - vx) * 1e3
         wy = (ovy - vy) * 1e3
