@@ -375,8 +375,9 @@ class SafetySettings:
     robot_stale_ms: float = rng(100.0, 1.0, 10000.0)
     # Stop frames sent on shutdown (SIGINT / SIGTERM).
     stop_ticks_on_exit: int = rng(10, 1, 1000)
-    # Speed cap during STOP and similar commands (m/s); the rules say under 1.5.
-    stop_speed: float = rng(1.4, 0.0, 1.5)
+    # Speed cap during STOP and similar commands (m/s); the rules say under 1.5 (a robot held
+    # at 1.4 was measured at 1.51 in a turn: the motors overshoot).
+    stop_speed: float = rng(1.3, 0.0, 1.5)
 
 
 @dataclass(frozen=True)
