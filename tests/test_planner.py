@@ -273,8 +273,8 @@ def test_paper_mode_yields_to_an_opponent_faster_than_the_crash_speed_on_a_cours
     assert speed(clear) > 1.9
     slow = RobotState(0, 1000.0, 1000.0, math.pi, vx=-1.0)  # at 1 m/s: no crash
     assert speed(slow) > 1.9
-    # traced (a drawn crash): one at 2 m/s running beside ours, 300 mm off, its course closing
-    # in to a near miss in 0.6 s though it comes at ours at only 0.5 m/s: it may turn into
+    # traced (a drawn crash): one at 2 m/s running beside ours, 300 mm off, its course grazing
+    # ours in 0.6 s at a closing speed of only 0.5 m/s (no crash as it goes): it may turn into
     # ours, so ours yields to it too
     beside = RobotState(0, -300.0, 0.0, math.pi / 2, vx=0.5, vy=math.sqrt(4.0 - 0.25))
     assert speed(beside) <= 2.0 - 0.5 + 1e-9

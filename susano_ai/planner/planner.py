@@ -71,10 +71,10 @@ __all__ = [
 ]
 
 # The yield cap (yield_cap): an opponent faster than crash_speed on a course that passes within
-# this of a touch (mm: wide, it may turn; traced, one chasing the ball beside ours turned into
-# it, a predicted near miss of 4 mm became a drawn crash) within this long (s), makes this robot
-# keep this much under the opponent's speed (m/s: the rule's 0.3 for a drawn crash, plus a
-# margin for tracking noise).
+# this of a touch (mm: wide, it may turn; traced, one chasing the ball beside ours, its course
+# passing 4 mm clear of a touch, turned into it: a drawn crash) within this long (s), makes this
+# robot keep this much under the opponent's speed (m/s: the rule's 0.3 for a drawn crash, plus
+# a margin for tracking noise).
 YIELD_HORIZON_S = 0.8
 YIELD_MISS_MM = 150.0
 YIELD_BELOW = 0.5
