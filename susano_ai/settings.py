@@ -606,6 +606,10 @@ class RulesSettings:
     # Robots above the referee's max_allowed_bots leave the field at the halfway line: which
     # ones. highest_ids: the highest ids first; lowest_ids: the lowest first (never the keeper).
     excess_robots: Literal["highest_ids", "lowest_ids"] = "highest_ids"
+    # In STOP and at their free kick a rolling ball's 500 mm also covers the way it rolls in
+    # this long (s; straight on at its speed): robots step off its way before it comes (0: the
+    # disc about the ball only).
+    ball_path_s: float = rng(1.2, 0.0, 10.0)
 
 
 @dataclass(frozen=True)

@@ -355,3 +355,35 @@ def _closest_in_stop(loop: Loop, seconds: float) -> float:
 
     loop.run(seconds, watch, referee=_stop_referee)
     return closest
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        # a ball shot across the field as STOP came, at 2.4 m/s (and 1.5) toward the robot that
+        # was to take the restart: the robot went for its waiting spot by the ball, the ball
+        # came on at it, and they met 3 s into STOP. The rules layer now keeps the ball's way
+        # ahead clear (``ball_path_500``).
+        ((3600.0, 900.0), (-2400.0, 3300.0), (2.24, -0.86)),
+        ((3600.0, 900.0), (-2400.0, 3300.0), (1.4, -0.54)),
+        # a ball rolling out of our corner at 1.1 m/s past the robot at our defense area: its
+        # waiting spot, by the ball where it stopped, lay in the gap between the ball's disc
+        # and the area, and the planner, within the rules' margin of the disc, drove straight
+        # across the disc to it (the ball's disc was dropped there). The disc now shrinks
+        # to just inside the robot's distance instead (tick/core.py, _outside_only).
+        ((-5097.0, -2049.0), (-5081.0, -3337.0), (0.776, 0.78)),
+    ],
+    ids=["shot-2.4", "shot-1.5", "from-the-corner"],
+)
+def test_in_stop_a_robot_keeps_off_the_way_of_a_rolling_ball_and_out_of_its_disc(
+    case: tuple[tuple[float, float], tuple[float, float], tuple[float, float]],
+) -> None:
+    # traced in bench matches (STOP fouls). After the 2 s of grace the robot is never within
+    # 500 mm of the ball (590 between centres).
+    start, ball, velocity = case
+    loop = Loop(SimSetup(own=(RobotStart(1, *start, 0.0),), ball=ball), "referee.enabled=true")
+    loop.run(0.2, referee=_stop_referee)
+    loop.sim.world.place_ball(*ball, *velocity, roll=True)
+    loop.run(1.8, referee=_stop_referee)  # the referee's grace
+    closest = _closest_in_stop(loop, 4.0)
+    assert closest > 590.0, closest

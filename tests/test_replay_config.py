@@ -56,9 +56,9 @@ def test_replay_notes_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 def test_settings_removed_since_the_recording_are_left_out_and_named(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = _recording(tmp_path, [], {"rules.ball_path_s": 1.5, "gone": {"x": 1}})
+    path = _recording(tmp_path, [], {"rules.stop_ball_ahead_s": 1.5, "gone": {"x": 1}})
     assert recorded_config(path).rules == load_config([ROOT / "config" / "sim.toml"]).rules
-    assert settings_removed(path) == ["gone", "rules.ball_path_s"]
+    assert settings_removed(path) == ["gone", "rules.stop_ball_ahead_s"]
     assert main(["replay", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "has gone, rules.ball_path_s: removed since it was made, left out" in out
+    assert "has gone, rules.stop_ball_ahead_s: removed since it was made, left out" in out

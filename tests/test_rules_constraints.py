@@ -3,8 +3,10 @@ state, and goals moved to the nearest legal point."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -12,8 +14,12 @@ from susano_ai.config import load_config
 from susano_ai.referee import decode_referee, encode_referee
 from susano_ai.settings import RulesSettings
 from susano_ai.tick.constraints import (
+    Capsule,
     Constraints,
+    Disc,
+    ball_ahead,
     constraints_for,
+    escaping_disc,
     excess_ranks,
     legal_goal,
     robot_box,
@@ -46,6 +52,7 @@ def _c(
     state: str, robot: int = 3, *, kicker: bool = False, ball=(0.0, 0.0), **kw: object
 ) -> Constraints:  # type: ignore[no-untyped-def]
     in_play = bool(kw.pop("in_play", False))
+    ahead = kw.pop("ball_ahead", None)
     game = GameState(state, keeper_id=0, ball_in_play=in_play, **kw)  # type: ignore[arg-type]
     return constraints_for(
         game,
@@ -56,6 +63,7 @@ def _c(
         field=FIELD,
         rules=RULES,
         stop_speed=1.4,
+        ball_ahead=ahead,  # type: ignore[arg-type]
     )
 
 
@@ -137,6 +145,30 @@ def test_stop_keeps_500_mm_plus_radius_and_margin_from_the_ball() -> None:
     assert c.speed_cap == 1.4 and "ball_500" in c.names
     x, y = legal_goal((1100.0, 0.0), (-3000.0, 0.0), c, FIELD)  # type: ignore[misc]
     assert math.hypot(x - 1000.0, y) >= 500.0 + RR + RULES.margin_mm
+
+
+def test_a_rolling_balls_way_is_kept_clear_in_stop_and_at_their_free_kick_only() -> None:
+    # 1.2 s ahead, straight on: a ball at 2 m/s along +x covers 2400 mm
+    assert RULES.ball_path_s == 1.2
+    assert ball_ahead(1000.0, 0.0, 2.0, 0.0, RULES) == (3400.0, 0.0)
+    assert ball_ahead(1000.0, 0.0, 0.2, 0.1, RULES) is None  # slower than 0.25 m/s: at rest
+    assert ball_ahead(1000.0, 0.0, math.nan, 0.0, RULES) is None
+    off = dataclasses.replace(RULES, ball_path_s=0.0)
+    assert ball_ahead(1000.0, 0.0, 2.0, 0.0, off) is None
+    r = 500.0 + RR + RULES.margin_mm
+    for state in ("stop", "free_kick_theirs"):
+        c = _c(state, ball=(1000.0, 0.0), ball_ahead=(3400.0, 0.0))
+        assert "ball_path_500" in c.names
+        assert Capsule("ball_path_500", 1000.0, 0.0, 3400.0, 0.0, r) in c.keep_out
+        # a goal on the way is moved off it sideways, the nearest way
+        x, y = legal_goal((2500.0, 100.0), (2500.0, 2000.0), c, FIELD)  # type: ignore[misc]
+        assert x == pytest.approx(2500.0) and y == pytest.approx(r + 1.0)
+        # a robot standing on it leaves it as it leaves the disc, from the way's nearest point
+        disc = escaping_disc((2500.0, -100.0), c)
+        assert disc == Disc("ball_path_500", 2500.0, 0.0, r)
+        assert escaping_disc((2500.0, -r + 10.0), c) is None  # within the margin: no escape
+    for state in ("running", "free_kick_ours", "kickoff_theirs_prepare"):
+        assert "ball_path_500" not in _c(state, ball_ahead=(3400.0, 0.0)).names
 
 
 def test_a_robot_inside_the_stop_disc_leaves_it_straight_out_and_well_past_its_edge() -> None:

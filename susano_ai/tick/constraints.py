@@ -47,6 +47,8 @@ ESCAPE_PASS_MM = 220.0
 # round it (rad: opponents keeping their own distance ring the ball, with gaps)
 ESCAPE_STEPS_MM = (ESCAPE_ON_MM, 150.0)
 ESCAPE_TURNS = (0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2)
+# A ball rolling faster than this (m/s) has its way ahead kept clear as well (ball_ahead)
+BALL_PATH_MIN_SPEED = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,10 +139,13 @@ def constraints_for(
     field: FieldGeometry,
     rules: RulesSettings,
     stop_speed: float,
+    ball_ahead: tuple[float, float] | None = None,
 ) -> Constraints:
     """The constraints of one robot. ``kicker``: the goal source names this robot as the one
     that takes our restart (kick-off, free kick, penalty, ball placement). ``excess_rank``: its
-    rank among our robots above ``max_allowed_bots`` (None: it may play)."""
+    rank among our robots above ``max_allowed_bots`` (None: it may play). ``ball_ahead``: where
+    a rolling ball will be ``rules.ball_path_s`` from now (:func:`ball_ahead`; None: at rest),
+    so that the ball's 500 mm also covers the way it rolls."""
     rr, m = field.robot_radius, rules.margin_mm
     keeper = robot_id == game.keeper_id
     names: list[str] = []
@@ -163,6 +168,10 @@ def constraints_for(
         names.append("stop_speed")
     if ball is not None and (stopped or state == "free_kick_theirs"):
         out.append(Disc("ball_500", ball[0], ball[1], STOP_BALL_MM + rr + m))
+        if ball_ahead is not None:
+            # a rolling ball reaches a robot that keeps its distance from where the ball is
+            # (traced: STOP fouls of robots standing, or waiting to kick, on the ball's way)
+            out.append(Capsule("ball_path_500", *ball, *ball_ahead, STOP_BALL_MM + rr + m))
     if stopped or state in ("free_kick_theirs", "free_kick_ours"):
         opp_mm = DEFENSE_AREA_MM + rr + m
         names.append("opponent_area_200")
@@ -346,6 +355,20 @@ def _leave_field(rank: int, field: FieldGeometry) -> Constraints:
     )
 
 
+def ball_ahead(
+    x: float, y: float, vx: float, vy: float, rules: RulesSettings
+) -> tuple[float, float] | None:
+    """Where a ball at (x, y) mm rolling at (vx, vy) m/s will be ``rules.ball_path_s`` from now,
+    straight on at that speed (no slowing: the longer way is the safe one); None when it rolls
+    slower than ``BALL_PATH_MIN_SPEED`` (a ball at rest, or tracking noise), or the look-ahead is
+    off, or the velocity is not finite."""
+    horizon = rules.ball_path_s
+    speed2 = vx * vx + vy * vy
+    if not horizon > 0.0 or not BALL_PATH_MIN_SPEED**2 < speed2 < INF:
+        return None
+    return x + vx * horizon * 1e3, y + vy * horizon * 1e3
+
+
 def capsule_discs(s: Capsule) -> list[tuple[float, float, float]]:
     """A capsule as a chain of discs (x, y, r) the planner can avoid: spaced at most r / 2
     apart, so the chain's outline is within 3 % of r of the capsule's."""
@@ -485,12 +508,17 @@ def legal_goal(
 
 def escaping_disc(robot: tuple[float, float], c: Constraints) -> Disc | None:
     """The keep-out disc the robot stands in deeper than ``c.escape_margin`` (the rule's own
-    distance), which it is to leave first; None when it stands in none."""
+    distance), which it is to leave first; None when it stands in none. Inside the rolling
+    ball's way (``ball_path_500``), the disc about the way's nearest point to the robot."""
     rx, ry = robot
     d = c.escape_margin
-    return next(
-        (s for s in c.keep_out if isinstance(s, Disc) and _inside_shrunk(s, d, rx, ry)), None
-    )
+    for s in c.keep_out:
+        if isinstance(s, Disc) and _inside_shrunk(s, d, rx, ry):
+            return s
+        if isinstance(s, Capsule) and s.name == "ball_path_500" and _inside_shrunk(s, d, rx, ry):
+            px, py = _segment_point(s, rx, ry)
+            return Disc(s.name, px, py, s.r)
+    return None
 
 
 def _escape_gap(

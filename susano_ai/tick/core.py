@@ -39,6 +39,7 @@ from .constraints import (
     Box,
     Constraints,
     Disc,
+    ball_ahead,
     capsule_discs,
     constraints_for,
     escaping_disc,
@@ -391,6 +392,8 @@ class TickCore:
         wanted = self._controlled_ids(world)
         b = world.ball
         ball = (b.x, b.y) if b is not None and math.isfinite(b.x) and math.isfinite(b.y) else None
+        rules = self._cfg.rules
+        ahead = None if ball is None or b is None else ball_ahead(b.x, b.y, b.vx, b.vy, rules)
         ids = sorted(wanted)
         # in a STOP that announces a restart, the restart's formation (within the STOP rules)
         formation = game.next_state if game.state == "stop" and game.next_state else game.state
@@ -398,7 +401,6 @@ class TickCore:
         if self.layer is not None and not self.goals.halted:
             goals = self._play_goals(world, game, stale, ids, goals, stage, errors)
         kicker = _kicker(goals, game, ball)
-        rules = self._cfg.rules
         ranks = excess_ranks(ids, game.keeper_id, game.max_allowed_bots, rules.excess_robots)
         decisions: list[Decision] = []
         commands: dict[int, RobotCommand] = {}
@@ -426,6 +428,7 @@ class TickCore:
                     field=f,
                     rules=rules,
                     stop_speed=self._cfg.safety.stop_speed,
+                    ball_ahead=ahead,
                 )
             active[robot.id] = c.names
             goal = goals.get(robot.id)
@@ -618,12 +621,22 @@ def _kicker(
     return best
 
 
+# A robot inside the ball's disc has the disc shrunk to this much inside its distance (mm)
+INSIDE_BALL_MM = 5.0
+
+
 def _outside_only(limits: Limits, robot: RobotState, world: WorldState, f: FieldGeometry) -> Limits:
-    """``limits`` without the ball's disc when the robot stands inside it. (The placement's
-    discs stay: dropping those too was tried and left, unproven.)"""
+    """``limits`` with the ball's disc shrunk to just inside the robot's distance when the robot
+    stands inside it: the planner's way never goes nearer the ball than the robot is (inside
+    the rule's own distance the robot leaves by ``escape.py`` instead; the ball's disc dropped
+    here let the planner, in the margin between the two, drive straight across the disc to a
+    goal beyond it: traced, a STOP foul). (The placement's discs stay: dropping those too was
+    tried and left, unproven.)"""
     ball = limits.avoid_ball_mm
     b = world.ball
     known = b is not None and math.isfinite(b.x) and math.isfinite(b.y)
     if ball > 0.0 and b is not None and known:
-        ball = 0.0 if math.hypot(robot.x - b.x, robot.y - b.y) < ball + f.robot_radius else ball
+        d = math.hypot(robot.x - b.x, robot.y - b.y) - f.robot_radius
+        if d < ball:
+            ball = max(d - INSIDE_BALL_MM, 0.0)
     return limits if ball == limits.avoid_ball_mm else replace(limits, avoid_ball_mm=ball)
