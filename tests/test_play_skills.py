@@ -166,22 +166,33 @@ def placement_referee(target: tuple[float, float]) -> Callable[[Loop], bytes]:
 
 
 @pytest.mark.parametrize(
-    ("start", "ball", "target"),
+    ("start", "ball", "target", "opponents"),
     [
-        ((-1500.0, 0.0), (0.0, 500.0), (1500.0, -1000.0)),
+        ((-1500.0, 0.0), (0.0, 500.0), (1500.0, -1000.0), ()),
         # inside the opponent's defense area: the rules let the placer in (it stopped at the
         # area's edge, 430 mm from the ball, until the placement failed)
-        ((2000.0, 1000.0), (4400.0, 700.0), (3200.0, 700.0)),
+        ((2000.0, 1000.0), (4400.0, 700.0), (3200.0, 700.0), ()),
         # a long carry (3.2 m, from a bench match): carried at full speed the ball left the
         # dribbler as the robot slowed, rolled on and the placement failed
-        ((-2100.0, -3560.0), (-1620.0, -4190.0), (1530.0, -3540.0)),
+        ((-2100.0, -3560.0), (-1620.0, -4190.0), (1530.0, -3540.0), ()),
+        # before their goal, 224 mm from the line, their keeper on the line beside it (bench
+        # matches, twice): the point behind the ball lay in the goal, and the placer went
+        # round and back for 30 s; it now fetches it from the field's side and pulls it back
+        ((5850.0, 195.0), (5776.0, 3.0), (3200.0, 0.0), ((5960.0, 253.0),)),
     ],
 )
 def test_our_ball_placement_brings_the_ball_within_150_mm_and_leaves_it(
-    start: tuple[float, float], ball: tuple[float, float], target: tuple[float, float]
+    start: tuple[float, float],
+    ball: tuple[float, float],
+    target: tuple[float, float],
+    opponents: tuple[tuple[float, float], ...],
 ) -> None:
     loop = Loop(
-        SimSetup(own=(RobotStart(1, *start, 0.0),), ball=ball),
+        SimSetup(
+            own=(RobotStart(1, *start, 0.0),),
+            opponents=tuple(OpponentStart(i, *xy) for i, xy in enumerate(opponents)),
+            ball=ball,
+        ),
         "referee.enabled=true",
     )
     # target: the designated position (vision frame = ours here)

@@ -266,6 +266,12 @@ def _goal_frames(field: FieldGeometry) -> list[KeepOut]:
 _goal_frames_memo: list[tuple[FieldGeometry, list[KeepOut]]] = []
 
 
+def in_goal_frame(field: FieldGeometry, x: float, y: float) -> bool:
+    """(x, y) is where no robot's centre may be for the goal frames (``goal_frames``): in or
+    behind either goal, or within a radius in front of its line there."""
+    return any(_inside_out(s, x, y) for s in _goal_frames(field))
+
+
 def _may_touch(state: str, in_play: bool, kicker: bool) -> bool:
     """Whether a robot may kick or dribble: while the ball is in play (running), and the kicker
     at our restart once the kick is allowed (after NORMAL_START, or at a free kick); nobody

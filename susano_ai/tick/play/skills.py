@@ -15,7 +15,7 @@ from ...field import FieldGeometry
 from ...planner.types import Goal
 from ...settings import PlaySettings
 from ...world import BallState, RobotState
-from ..constraints import surface_box
+from ..constraints import in_goal_frame, surface_box
 from .geometry import intercept, unit, wrap
 
 BALL_MOVING = 0.3  # m/s: slower than this the ball counts as lying
@@ -313,9 +313,13 @@ def place(
     dx, dy = unit(spot[0] - b.x, spot[1] - b.y) if off >= 1.0 else (1.0, 0.0)
     bx_, by_ = b.x - dx * (s.behind_mm + 60.0), b.y - dy * (s.behind_mm + 60.0)
     box = surface_box(ctx.field)
-    if not (box.x_min <= bx_ <= box.x_max and box.y_min <= by_ <= box.y_max):
-        # no room behind it: fetch it from the field's side, facing the wall (straight at the
-        # wall it lies by, where the robot's mouth reaches it inside the box), then pull it
+    if not (box.x_min <= bx_ <= box.x_max and box.y_min <= by_ <= box.y_max) or in_goal_frame(
+        ctx.field, bx_, by_
+    ):
+        # no room behind it (off the surface, or in a goal: traced, a ball before their goal
+        # line had the placer wait 30 s for a point in the goal): fetch it from the field's
+        # side, facing the wall (straight at the wall it lies by, where the robot's mouth
+        # reaches it inside the box; else from the spot's side), then pull it
         wx = _wall_side(b.x, box.x_min, box.x_max)
         wy = _wall_side(b.y, box.y_min, box.y_max)
         dx, dy = unit(wx, wy) if wx or wy else (-dx, -dy)
