@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 from hypothesis import given, settings
@@ -278,3 +279,23 @@ def test_paper_mode_yields_to_an_opponent_faster_than_the_crash_speed_on_a_cours
     # ours, so ours yields to it too
     beside = RobotState(0, -300.0, 0.0, math.pi / 2, vx=0.5, vy=math.sqrt(4.0 - 0.25))
     assert speed(beside) <= 2.0 - 0.5 + 1e-9
+
+
+def test_paper_mode_yields_on_the_course_it_turns_to_as_well() -> None:
+    # traced (a crash at 2.65 m/s, ours at fault): ours at 2.9 m/s running beside an opponent
+    # at 2 m/s, 960 mm apart, turned toward a new goal across the opponent's way. Its straight
+    # course passed 880 mm clear of the opponent; the course it turned to meets it in 0.54 s.
+    # Ours keeps 0.5 m/s under the opponent's speed; heading on straight, it runs on.
+    s = PlannerSettings(paper_crash_cap=True)
+    opp = RobotState(0, 97.0, 456.0, 0.0, vx=1.92, vy=-0.18)
+    robot = RobotState(5, -241.0, 1381.0, -0.1, vx=2.88, vy=-0.3)
+    w = WorldState(0, (robot,), (opp,), None, F)
+    state = PlannerState(speed=3.0, cycles=50, goal_x=3600.0, goal_y=-1900.0)
+
+    def speed(goal: Goal) -> float:
+        st = replace(state, goal_x=goal.x, goal_y=goal.y)
+        _, dec = plan(st, robot, goal, w, F, Limits(), s)
+        return dec.speed
+
+    assert speed(Goal(3600.0, -1900.0, 0.0)) <= 1.92 + 0.02 - 0.5 + 1e-6
+    assert speed(Goal(4600.0, 900.0, 0.0)) > 2.5

@@ -119,6 +119,41 @@ def test_the_keeper_blocks_a_straight_shot_at_5_m_s_from_4_m() -> None:
     assert "block" in phases
 
 
+def test_the_keeper_clears_the_ball_by_a_way_no_robot_stands_on() -> None:
+    # traced (bench match): the ball at rest in our defense area, cleared at 4 m/s straight
+    # away from the goal centre into our own robot, which an opponent had pushed into the
+    # area: a penalty. A robot stands 900 mm out on that straight way here: the clearance
+    # goes by another way and touches no one.
+    cfg = config()
+    gx = -cfg.geometry.half_length
+    ball = (gx + 700.0, 893.0)
+    ux, uy = (
+        (ball[0] - gx) / math.hypot(ball[0] - gx, ball[1]),
+        ball[1] / math.hypot(ball[0] - gx, ball[1]),
+    )
+    stand = (ball[0] + ux * 900.0, ball[1] + uy * 900.0)
+    loop = Loop(
+        SimSetup(
+            own=(RobotStart(0, gx + 300.0, 300.0, 0.0),),
+            opponents=(OpponentStart(0, *stand, math.pi),),
+            ball=ball,
+        )
+    )
+
+    def cleared(lp: Loop) -> bool:
+        b = lp.sim.ball_state()
+        assert b is not None
+        return lp.sim.last_touch() == ("blue", 0) and math.hypot(b.vx, b.vy) > 2.0
+
+    assert loop.run(5.0, cleared), "the keeper did not clear the ball within 5 s"
+    loop.run(1.0)
+    assert loop.sim.last_touch() == ("blue", 0)  # the ball touched no one after the keeper
+    b = loop.sim.ball_state()
+    assert b is not None and not cfg.geometry.own_penalty_area().contains(b.x, b.y)
+    phases = {i.phase for o in loop.outputs for i in o.intents if i.robot_id == 0}
+    assert any(p.startswith("clear_") for p in phases)
+
+
 def test_the_game_layer_is_deterministic_and_records_every_robot() -> None:
     wall = tuple(OpponentStart(i, 4200.0, -800.0 + 400.0 * i, math.pi) for i in range(3))
     own = tuple(RobotStart(i, -3000.0 + 400.0 * i, 1000.0 - 300.0 * i, 0.0) for i in range(5))

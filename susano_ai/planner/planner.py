@@ -239,7 +239,8 @@ def plan(
     if settings.paper_crash_cap:
         bodies = _opponent_bodies(world, settings)
         cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
-        cap_x = min(cap_x, yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings))
+        turned = (measured * hx, measured * hy)
+        cap_x = min(cap_x, yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings, turned))
         if cap_x < cap_c:
             cap_c = cap_x  # clamps at once, as the closing cap does
 
@@ -316,7 +317,13 @@ def _opponent_bodies(world: WorldState, settings: PlannerSettings) -> list[Body]
 
 
 def yield_cap(
-    rx: float, ry: float, vx: float, vy: float, bodies: list[Body], settings: PlannerSettings
+    rx: float,
+    ry: float,
+    vx: float,
+    vy: float,
+    bodies: list[Body],
+    settings: PlannerSettings,
+    turned: tuple[float, float] | None = None,
 ) -> float:
     """The crash rule's other half (RULES.md: at a touch above 1.5 m/s along the centre line
     the faster robot is at fault, both when their speeds differ by less than 0.3 m/s): an
@@ -324,24 +331,29 @@ def yield_cap(
     touching this robot within ``YIELD_HORIZON_S`` can make a touch a crash whatever this robot
     does along the line (it may turn into it); the robot then keeps its speed ``YIELD_BELOW``
     under the opponent's, so such a touch is the opponent's foul alone (m/s; inf when no
-    opponent comes so)."""
+    opponent comes so). The robot's course is its velocity (``vx``, ``vy``), and with
+    ``turned`` also that velocity turned to where it is heading: traced, a robot at 3 m/s
+    turning onto a new heading cut across an opponent's way, its straight course clear of it."""
     cap = math.inf
     reach = CONTACT_MM + YIELD_MISS_MM
     limit2 = settings.crash_speed * settings.crash_speed
+    courses = [(vx, vy)] if turned is None else [(vx, vy), turned]
     for x, y, ovx, ovy, _at in bodies:
         px = x - rx
         py = y - ry
         if px * px + py * py < 1e-12 or ovx * ovx + ovy * ovy <= limit2:
             continue
-        wx = (ovx - vx) * 1e3
-        wy = (ovy - vy) * 1e3
-        w2 = wx * wx + wy * wy
-        t = max(-(px * wx + py * wy) / w2, 0.0) if w2 > 1e-9 else 0.0
-        if t > YIELD_HORIZON_S or math.hypot(px + wx * t, py + wy * t) > reach:
-            continue  # not that soon, or it passes clear
-        s = math.hypot(ovx, ovy) - YIELD_BELOW
-        if s < cap:
-            cap = s
+        for cx, cy in courses:
+            wx = (ovx - cx) * 1e3
+            wy = (ovy - cy) * 1e3
+            w2 = wx * wx + wy * wy
+            t = max(-(px * wx + py * wy) / w2, 0.0) if w2 > 1e-9 else 0.0
+            if t > YIELD_HORIZON_S or math.hypot(px + wx * t, py + wy * t) > reach:
+                continue  # not that soon, or it passes clear
+            s = math.hypot(ovx, ovy) - YIELD_BELOW
+            if s < cap:
+                cap = s
+            break
     return max(cap, 0.0)
 
 

@@ -272,8 +272,9 @@ class GameLayer:
         supporters = [r for r in robots if roles.get(r.id) == SUPPORTER]
         for r in robots:
             if roles.get(r.id) == KEEPER:
+                others = [(o.x, o.y) for o in (*world.own, *world.opponents) if o is not r]
                 acts[r.id] = skills.keeper(
-                    ctx, r, self._phase_of(r.id)[0], may_clear=state == "running"
+                    ctx, r, self._phase_of(r.id)[0], may_clear=state == "running", others=others
                 )
         for i, r in enumerate(defenders):
             acts[r.id] = skills.defend(ctx, r, (b.x, b.y), i, len(defenders))

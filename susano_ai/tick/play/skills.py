@@ -9,6 +9,7 @@ dribbler intents), the skill's name, its new phase and its target point (for the
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ...field import FieldGeometry
@@ -21,6 +22,12 @@ from .geometry import intercept, unit, wrap
 BALL_MOVING = 0.3  # m/s: slower than this the ball counts as lying
 WALL_NEAR_MM = 200.0  # a ball this near a side of the placer's box lies by that wall
 CARRY_LEAD_MM = 450.0  # a placer carrying the ball aims at most this far ahead of itself
+# The keeper's clearance (clear_heading): the ways tried round straight away from the goal (rad),
+# at most this far off the field's length (rad), kept free this far ahead and aside (mm)
+CLEAR_TURNS = (0.0, 0.35, -0.35, 0.7, -0.7, 1.05, -1.05)
+CLEAR_MAX = 1.4
+CLEAR_RANGE_MM = 1100.0
+CLEAR_GAP_MM = 250.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,11 +211,19 @@ def receive(
     return Act(Goal(x, y, theta, keeper, kicker, dribbler=1.0), name, phase, (x, y))
 
 
-def keeper(ctx: Ctx, robot: RobotState, phase: str, *, may_clear: bool) -> Act:
+def keeper(
+    ctx: Ctx,
+    robot: RobotState,
+    phase: str,
+    *,
+    may_clear: bool,
+    others: Sequence[tuple[float, float]] = (),
+) -> Act:
     """Keep goal: on the arc of ``play.keeper_arc_mm`` about the goal centre between ball and
     goal (``guard``); to where a ball rolling at the goal crosses the keeper's line (``block``);
-    a ball lying in our defense area is cleared straight away from the goal (``clear``, when
-    ``may_clear``)."""
+    a ball lying in our defense area is cleared away from the goal (``clear``, when
+    ``may_clear``), by a way that ``others`` (the other robots' centres) leave open
+    (:func:`clear_heading`)."""
     f = ctx.field
     b = ctx.ball
     gx = -f.half_length
@@ -225,10 +240,10 @@ def keeper(ctx: Ctx, robot: RobotState, phase: str, *, may_clear: bool) -> Act:
             return Act(Goal(line_x, y, theta, True), "keeper", "block", (line_x, y))
     inside = area.x_min <= b.x <= area.x_max and area.y_min <= b.y <= area.y_max
     if may_clear and inside and ctx.ball_speed < 0.5:
-        # straight away from the goal centre: the keeper, between the ball and the goal, is
-        # mostly behind the ball for that already (the rules give it 5 s to get it out)
-        ux, uy = unit(b.x - gx, b.y)
-        aim = (b.x + ux * 3000.0, b.y + uy * 3000.0)
+        # away from the goal centre: the keeper, between the ball and the goal, is mostly
+        # behind the ball for that already (the rules give it 5 s to get it out)
+        a = clear_heading(b.x, b.y, gx, robot.theta, others)
+        aim = (b.x + math.cos(a) * 3000.0, b.y + math.sin(a) * 3000.0)
         act = get_ball(ctx, robot, aim, phase, kick=4.0, tolerance=0.3, keeper=True)
         return Act(act.goal, "keeper", f"clear_{act.phase}", act.target)
     ang = math.atan2(b.y, b.x - gx)
@@ -333,6 +348,36 @@ def place(
         return Act(act.goal, "place", "carry", spot)
     goal = Goal(act.goal.x, act.goal.y, act.goal.theta, True, True, dribbler=act.goal.dribbler)
     return Act(goal, "place", act.phase, spot)
+
+
+def clear_heading(
+    bx: float, by: float, gx: float, heading: float, others: Sequence[tuple[float, float]]
+) -> float:
+    """The way the keeper clears a ball at (bx, by) (rad): straight away from the goal centre
+    (``gx``, 0), or up to ``CLEAR_TURNS`` round from it (never more than ``CLEAR_MAX`` off the
+    field's length), a way on which no robot of ``others`` stands within ``CLEAR_RANGE_MM``
+    ahead and ``CLEAR_GAP_MM`` aside; of those the nearest to the keeper's ``heading`` (it
+    is lined up for it already: the choice holds while the keeper turns to it), straight away
+    when every way is blocked. (Traced: a clearance at 4 m/s straight away hit our own robot
+    that an opponent had pushed into the defense area, a penalty.)"""
+    a0 = math.atan2(by, bx - gx)
+    best = a0
+    best_turn = math.inf
+    for t in CLEAR_TURNS:
+        a = a0 + t
+        if abs(a) > CLEAR_MAX and t != 0.0:
+            continue
+        ux, uy = math.cos(a), math.sin(a)
+        blocked = False
+        for ox, oy in others:
+            along = (ox - bx) * ux + (oy - by) * uy
+            if 0.0 < along < CLEAR_RANGE_MM and abs((oy - by) * ux - (ox - bx) * uy) < CLEAR_GAP_MM:
+                blocked = True
+                break
+        turn = abs(wrap(a - heading))
+        if not blocked and turn < best_turn:
+            best, best_turn = a, turn
+    return best
 
 
 def _wall_side(v: float, lo: float, hi: float) -> float:
