@@ -281,21 +281,24 @@ def test_paper_mode_yields_to_an_opponent_faster_than_the_crash_speed_on_a_cours
     assert speed(beside) <= 2.0 - 0.5 + 1e-9
 
 
-def test_paper_mode_yields_on_the_course_it_turns_to_as_well() -> None:
+def test_paper_mode_holds_its_course_while_the_turn_would_cross_a_fast_opponents_way() -> None:
     # traced (a crash at 2.65 m/s, ours at fault): ours at 2.9 m/s running beside an opponent
-    # at 2 m/s, 960 mm apart, turned toward a new goal across the opponent's way. Its straight
-    # course passed 880 mm clear of the opponent; the course it turned to meets it in 0.54 s.
-    # Ours keeps 0.5 m/s under the opponent's speed; heading on straight, it runs on.
+    # at 2 m/s, 960 mm apart, given a new goal across the opponent's way. Its straight course
+    # passes 880 mm clear of the opponent; the course it would turn to meets it in 0.54 s, and
+    # braking in the turn was too slow (2.75 -> 2.65 m/s in 0.35 s). Ours holds its course,
+    # unbraked, until the turn is clear; a goal whose way is clear it turns to at once.
     s = PlannerSettings(paper_crash_cap=True)
     opp = RobotState(0, 97.0, 456.0, 0.0, vx=1.92, vy=-0.18)
     robot = RobotState(5, -241.0, 1381.0, -0.1, vx=2.88, vy=-0.3)
     w = WorldState(0, (robot,), (opp,), None, F)
     state = PlannerState(speed=3.0, cycles=50, goal_x=3600.0, goal_y=-1900.0)
 
-    def speed(goal: Goal) -> float:
+    def decide(goal: Goal) -> tuple[float, float]:
         st = replace(state, goal_x=goal.x, goal_y=goal.y)
         _, dec = plan(st, robot, goal, w, F, Limits(), s)
-        return dec.speed
+        return dec.speed, dec.heading
 
-    assert speed(Goal(3600.0, -1900.0, 0.0)) <= 1.92 + 0.02 - 0.5 + 1e-6
-    assert speed(Goal(4600.0, 900.0, 0.0)) > 2.5
+    speed, heading = decide(Goal(3600.0, -1900.0, 0.0))
+    assert speed > 2.5 and heading == pytest.approx(math.atan2(-0.3, 2.88))
+    speed, heading = decide(Goal(4600.0, 2900.0, 0.0))  # away from the opponent: turns
+    assert speed > 2.5 and heading > 0.2

@@ -238,9 +238,18 @@ def plan(
     hx, hy, cap_c = _guarded_heading(robot, measured, phi, tx, ty, obstacles, settings)
     if settings.paper_crash_cap:
         bodies = _opponent_bodies(world, settings)
-        cap_x = crash_cap(rx, ry, hx, hy, bodies, settings)
-        turned = (measured * hx, measured * hy)
-        cap_x = min(cap_x, yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings, turned))
+        cap_y = yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings)
+        if measured > 0.3:
+            turned = yield_cap(rx, ry, measured * hx, measured * hy, bodies, settings)
+            if turned < measured and cap_y >= measured:
+                # the turn onto the new heading would cross a fast opponent's way (its speed
+                # then brakes for it, too slowly in a turn: traced, a supporter at 2.7 m/s
+                # turned across an opponent's way and met it at 2.65): the robot holds its
+                # course until the turn is clear (the closing cap covers that way too)
+                hx, hy = robot.vx / measured, robot.vy / measured
+            else:
+                cap_y = min(cap_y, turned)
+        cap_x = min(crash_cap(rx, ry, hx, hy, bodies, settings), cap_y)
         if cap_x < cap_c:
             cap_c = cap_x  # clamps at once, as the closing cap does
 
@@ -323,7 +332,6 @@ def yield_cap(
     vy: float,
     bodies: list[Body],
     settings: PlannerSettings,
-    turned: tuple[float, float] | None = None,
 ) -> float:
     """The crash rule's other half (RULES.md: at a touch above 1.5 m/s along the centre line
     the faster robot is at fault, both when their speeds differ by less than 0.3 m/s): an
@@ -331,29 +339,25 @@ def yield_cap(
     touching this robot within ``YIELD_HORIZON_S`` can make a touch a crash whatever this robot
     does along the line (it may turn into it); the robot then keeps its speed ``YIELD_BELOW``
     under the opponent's, so such a touch is the opponent's foul alone (m/s; inf when no
-    opponent comes so). The robot's course is its velocity (``vx``, ``vy``), and with
-    ``turned`` also that velocity turned to where it is heading: traced, a robot at 3 m/s
-    turning onto a new heading cut across an opponent's way, its straight course clear of it."""
+    opponent comes so). The robot's course is (``vx``, ``vy``) m/s: its velocity, or that
+    speed along the heading it turns to (``plan``)."""
     cap = math.inf
     reach = CONTACT_MM + YIELD_MISS_MM
     limit2 = settings.crash_speed * settings.crash_speed
-    courses = [(vx, vy)] if turned is None else [(vx, vy), turned]
     for x, y, ovx, ovy, _at in bodies:
         px = x - rx
         py = y - ry
         if px * px + py * py < 1e-12 or ovx * ovx + ovy * ovy <= limit2:
             continue
-        for cx, cy in courses:
-            wx = (ovx - cx) * 1e3
-            wy = (ovy - cy) * 1e3
-            w2 = wx * wx + wy * wy
-            t = max(-(px * wx + py * wy) / w2, 0.0) if w2 > 1e-9 else 0.0
-            if t > YIELD_HORIZON_S or math.hypot(px + wx * t, py + wy * t) > reach:
-                continue  # not that soon, or it passes clear
-            s = math.hypot(ovx, ovy) - YIELD_BELOW
-            if s < cap:
-                cap = s
-            break
+        wx = (ovx - vx) * 1e3
+        wy = (ovy - vy) * 1e3
+        w2 = wx * wx + wy * wy
+        t = max(-(px * wx + py * wy) / w2, 0.0) if w2 > 1e-9 else 0.0
+        if t > YIELD_HORIZON_S or math.hypot(px + wx * t, py + wy * t) > reach:
+            continue  # not that soon, or it passes clear
+        s = math.hypot(ovx, ovy) - YIELD_BELOW
+        if s < cap:
+            cap = s
     return max(cap, 0.0)
 
 
