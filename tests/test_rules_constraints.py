@@ -52,7 +52,7 @@ def _c(
     state: str, robot: int = 3, *, kicker: bool = False, ball=(0.0, 0.0), **kw: object
 ) -> Constraints:  # type: ignore[no-untyped-def]
     in_play = bool(kw.pop("in_play", False))
-    ahead = kw.pop("ball_ahead", None)
+    ahead = kw.pop("ball_to", None)
     game = GameState(state, keeper_id=0, ball_in_play=in_play, **kw)  # type: ignore[arg-type]
     return constraints_for(
         game,
@@ -63,7 +63,7 @@ def _c(
         field=FIELD,
         rules=RULES,
         stop_speed=1.4,
-        ball_ahead=ahead,  # type: ignore[arg-type]
+        ball_to=ahead,  # type: ignore[arg-type]
     )
 
 
@@ -157,7 +157,7 @@ def test_a_rolling_balls_way_is_kept_clear_in_stop_and_at_their_free_kick_only()
     assert ball_ahead(1000.0, 0.0, 2.0, 0.0, off) is None
     r = 500.0 + RR + RULES.margin_mm
     for state in ("stop", "free_kick_theirs"):
-        c = _c(state, ball=(1000.0, 0.0), ball_ahead=(3400.0, 0.0))
+        c = _c(state, ball=(1000.0, 0.0), ball_to=(3400.0, 0.0))
         assert "ball_path_500" in c.names
         assert Capsule("ball_path_500", 1000.0, 0.0, 3400.0, 0.0, r) in c.keep_out
         # a goal on the way is moved off it sideways, the nearest way
@@ -168,7 +168,7 @@ def test_a_rolling_balls_way_is_kept_clear_in_stop_and_at_their_free_kick_only()
         assert disc == Disc("ball_path_500", 2500.0, 0.0, r)
         assert escaping_disc((2500.0, -r + 10.0), c) is None  # within the margin: no escape
     for state in ("running", "free_kick_ours", "kickoff_theirs_prepare"):
-        assert "ball_path_500" not in _c(state, ball_ahead=(3400.0, 0.0)).names
+        assert "ball_path_500" not in _c(state, ball_to=(3400.0, 0.0)).names
 
 
 def test_a_robot_inside_the_stop_disc_leaves_it_straight_out_and_well_past_its_edge() -> None:

@@ -326,12 +326,7 @@ def _opponent_bodies(world: WorldState, settings: PlannerSettings) -> list[Body]
 
 
 def yield_cap(
-    rx: float,
-    ry: float,
-    vx: float,
-    vy: float,
-    bodies: list[Body],
-    settings: PlannerSettings,
+    rx: float, ry: float, vx: float, vy: float, bodies: list[Body], settings: PlannerSettings
 ) -> float:
     """The crash rule's other half (RULES.md: at a touch above 1.5 m/s along the centre line
     the faster robot is at fault, both when their speeds differ by less than 0.3 m/s): an

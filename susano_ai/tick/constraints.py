@@ -139,11 +139,11 @@ def constraints_for(
     field: FieldGeometry,
     rules: RulesSettings,
     stop_speed: float,
-    ball_ahead: tuple[float, float] | None = None,
+    ball_to: tuple[float, float] | None = None,
 ) -> Constraints:
     """The constraints of one robot. ``kicker``: the goal source names this robot as the one
     that takes our restart (kick-off, free kick, penalty, ball placement). ``excess_rank``: its
-    rank among our robots above ``max_allowed_bots`` (None: it may play). ``ball_ahead``: where
+    rank among our robots above ``max_allowed_bots`` (None: it may play). ``ball_to``: where
     a rolling ball will be ``rules.ball_path_s`` from now (:func:`ball_ahead`; None: at rest),
     so that the ball's 500 mm also covers the way it rolls."""
     rr, m = field.robot_radius, rules.margin_mm
@@ -168,10 +168,10 @@ def constraints_for(
         names.append("stop_speed")
     if ball is not None and (stopped or state == "free_kick_theirs"):
         out.append(Disc("ball_500", ball[0], ball[1], STOP_BALL_MM + rr + m))
-        if ball_ahead is not None:
+        if ball_to is not None:
             # a rolling ball reaches a robot that keeps its distance from where the ball is
             # (traced: STOP fouls of robots standing, or waiting to kick, on the ball's way)
-            out.append(Capsule("ball_path_500", *ball, *ball_ahead, STOP_BALL_MM + rr + m))
+            out.append(Capsule("ball_path_500", *ball, *ball_to, STOP_BALL_MM + rr + m))
     if stopped or state in ("free_kick_theirs", "free_kick_ours"):
         opp_mm = DEFENSE_AREA_MM + rr + m
         names.append("opponent_area_200")

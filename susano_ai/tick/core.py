@@ -428,7 +428,7 @@ class TickCore:
                     field=f,
                     rules=rules,
                     stop_speed=self._cfg.safety.stop_speed,
-                    ball_ahead=ahead,
+                    ball_to=ahead,
                 )
             active[robot.id] = c.names
             goal = goals.get(robot.id)
