@@ -302,26 +302,3 @@ def test_paper_mode_holds_its_course_while_the_turn_would_cross_a_fast_opponents
     assert speed > 2.5 and heading == pytest.approx(math.atan2(-0.3, 2.88))
     speed, heading = decide(Goal(4600.0, 2900.0, 0.0))  # away from the opponent: turns
     assert speed > 2.5 and heading > 0.2
-
-
-def test_paper_mode_yields_to_a_fast_opponent_near_it_whatever_its_course_unless_at_the_ball() -> (
-    None
-):
-    # traced (crashes at fault): ours at 2-3 m/s running beside a baseline chaser at 2 m/s,
-    # 600-700 mm apart on parallel courses, braked only once a course met, too late. Within
-    # 800 mm of an opponent faster than crash_speed it keeps 0.5 m/s under the opponent's
-    # speed; with its dribbler on (at the ball) it does not; 900 mm off, it does not either.
-    s = PlannerSettings(paper_crash_cap=True)
-    robot = RobotState(1, 0.0, 0.0, 0.0, vx=2.5, vy=0.0)
-    state = PlannerState(speed=2.5, cycles=50, goal_x=4000.0, goal_y=0.0)
-
-    def speed(opp_y: float, dribbler: float = 0.0) -> float:
-        opp = RobotState(0, 100.0, opp_y, 0.0, vx=2.0, vy=0.0)
-        w = WorldState(0, (robot,), (opp,), None, F)
-        goal = Goal(4000.0, 0.0, 0.0, dribbler=dribbler)
-        _, dec = plan(state, robot, goal, w, F, Limits(), s)
-        return dec.speed
-
-    assert speed(650.0) <= 2.0 - 0.5 + 1e-9
-    assert speed(650.0, dribbler=1.0) > 2.4
-    assert speed(900.0) > 2.4

@@ -78,10 +78,6 @@ __all__ = [
 YIELD_HORIZON_S = 0.8
 YIELD_MISS_MM = 150.0
 YIELD_BELOW = 0.5
-# ... and so does one as near as this (centre to centre, mm), whatever its course, unless this
-# robot is at the ball (its dribbler on): traced, robots at 2-3 m/s beside the baseline's
-# chasers at 2 m/s braked once a course met, too late (each crash at fault)
-YIELD_NEAR_MM = 800.0
 
 
 class Approach(NamedTuple):
@@ -242,8 +238,7 @@ def plan(
     hx, hy, cap_c = _guarded_heading(robot, measured, phi, tx, ty, obstacles, settings)
     if settings.paper_crash_cap:
         bodies = _opponent_bodies(world, settings)
-        near = 0.0 if goal.dribbler > 0.0 else YIELD_NEAR_MM
-        cap_y = yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings, near)
+        cap_y = yield_cap(rx, ry, robot.vx, robot.vy, bodies, settings)
         if measured > 0.3:
             turned = yield_cap(rx, ry, measured * hx, measured * hy, bodies, settings)
             if turned < measured and cap_y >= measured:
@@ -331,13 +326,7 @@ def _opponent_bodies(world: WorldState, settings: PlannerSettings) -> list[Body]
 
 
 def yield_cap(
-    rx: float,
-    ry: float,
-    vx: float,
-    vy: float,
-    bodies: list[Body],
-    settings: PlannerSettings,
-    near: float = 0.0,
+    rx: float, ry: float, vx: float, vy: float, bodies: list[Body], settings: PlannerSettings
 ) -> float:
     """The crash rule's other half (RULES.md: at a touch above 1.5 m/s along the centre line
     the faster robot is at fault, both when their speeds differ by less than 0.3 m/s): an
@@ -346,20 +335,14 @@ def yield_cap(
     does along the line (it may turn into it); the robot then keeps its speed ``YIELD_BELOW``
     under the opponent's, so such a touch is the opponent's foul alone (m/s; inf when no
     opponent comes so). The robot's course is (``vx``, ``vy``) m/s: its velocity, or that
-    speed along the heading it turns to (``plan``). An opponent faster than ``crash_speed``
-    within ``near`` (mm, centre to centre) makes it yield whatever its course."""
+    speed along the heading it turns to (``plan``)."""
     cap = math.inf
     reach = CONTACT_MM + YIELD_MISS_MM
     limit2 = settings.crash_speed * settings.crash_speed
-    near2 = near * near
     for x, y, ovx, ovy, _at in bodies:
         px = x - rx
         py = y - ry
-        d2 = px * px + py * py
-        if d2 < 1e-12 or ovx * ovx + ovy * ovy <= limit2:
-            continue
-        if d2 < near2:
-            cap = min(cap, math.hypot(ovx, ovy) - YIELD_BELOW)
+        if px * px + py * py < 1e-12 or ovx * ovx + ovy * ovy <= limit2:
             continue
         wx = (ovx - vx) * 1e3
         wy = (ovy - vy) * 1e3
