@@ -218,9 +218,11 @@ def test_single_bit_flips_pass_no_command_the_controller_did_not_send(
     stream: list[tuple[str, int | None]],
 ) -> None:
     """Damage as noise does it (one bit per packet, never the same bit twice): a command the
-    controller did not send is accepted only from the one packet that brings a new command (no
-    counter check can see a damaged command there) and is out again after two intact packets;
-    ``time_reset_packets`` intact packets of a command always put it in force."""
+    controller did not send is accepted only from the first packet of a new command that the
+    decoder takes in (no counter check can see a damaged command there; the packets of it
+    before that one were damaged and refused: Hypothesis found the second packet of a new
+    command, its first one refused, with the command's bit flipped) and is out again after two
+    intact packets; ``time_reset_packets`` intact packets of a command always put it in force."""
     decoder = RefereeDecoder()
     gc = GameController(decoder)
     assert gc.send() is not None  # the first packet has nothing to be checked against
@@ -228,12 +230,14 @@ def test_single_bit_flips_pass_no_command_the_controller_did_not_send(
     used: set[int] = set()
     intact = 0  # intact packets in a row of the command the controller sends
     wrong_for = 0  # intact packets since a command not sent came in force
+    taken = True  # the decoder took in a packet of the command the controller sends
     for command, bit in stream:
-        first = command != gc.command
-        if first:
+        if command != gc.command:
             gc.issue(command)
             sent.add(command)
             intact = 0
+            taken = False
+        first = not taken
         data = gc.packet()
         damaged = bit is not None and bit < 8 * len(data) and bit not in used
         if damaged:
@@ -246,6 +250,7 @@ def test_single_bit_flips_pass_no_command_the_controller_did_not_send(
         else:
             intact += 1
         got = gc.send(data)
+        taken = taken or got is not None
         assert decoder.last is not None
         if got is not None and got.command not in sent:
             assert first and damaged
